@@ -1,0 +1,169 @@
+"""Batched collision checking of states and straight-line motions.
+
+``check_states(X) -> bool[N]`` and ``check_motions(A, B) -> bool[M]`` return ``True``
+for *valid* (collision-free, in-bounds) states and motions.
+
+Motion resolution
+-----------------
+A motion from ``a`` to ``b`` of length ``L`` (in the space's metric) is split into
+``n = max(1, ceil(L / resolution))`` equal segments and the ``n - 1`` interior states
+``a + (j / n)(b - a)`` are checked. Consecutive checked states are therefore never more
+than ``resolution`` apart. The endpoints are checked too unless the caller vouches for
+them (``endpoints_valid=True``, as a roadmap does for its own nodes).
+
+Early-exit order (a "raked" bisection)
+--------------------------------------
+Motions are bucketed by segment count and each bucket advances as one dense
+``[motions, states]`` array, in rounds. Round 0 checks the midpoint and every
+``rake``-th state on either side of it (the rake); each later round halves the spacing
+(``rake = 8``: offsets 4, then 2 and 6, then the odd ones), which is bisection applied
+to every tooth of the rake. A motion leaves its bucket as soon as a state fails, so an
+obstacle wider than ``rake * resolution`` is found in round 0. Buckets are exact up to
+16 segments and powers of two above, so padding costs at most 2x on long motions and
+nothing on short ones (VAMP's rake, in numpy).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from cprm.arrays import unique_ints
+from cprm.errors import CprmInputError
+from cprm.robots import RigidBody, robot_for
+from cprm.spaces import FloatArray, StateSpace
+from cprm.worlds.base import World
+
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass
+class CollisionConfig:
+    """How motions are checked."""
+
+    #: Largest metric distance between consecutive checked states along a motion.
+    resolution: float = 0.005
+    #: Interleaved rounds of the raked bisection (a power of two).
+    rake: int = 8
+
+    def __post_init__(self) -> None:
+        if not (self.resolution > 0 and math.isfinite(self.resolution)):
+            raise CprmInputError(f"collision resolution must be a positive number, got {self.resolution}")
+        if self.rake < 1 or self.rake & (self.rake - 1):
+            raise CprmInputError(f"collision rake must be a power of two, got {self.rake}")
+
+
+@dataclass
+class CollisionStats:
+    """Counters, in the spirit of OMPL's valid/invalid segment counts."""
+
+    states_checked: int = 0
+    motions_checked: int = 0
+    motion_states_checked: int = 0
+    motions_invalid: int = 0
+
+    def reset(self) -> None:
+        self.states_checked = self.motions_checked = self.motion_states_checked = self.motions_invalid = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(self.__dict__)
+
+
+def rake_levels(rake: int) -> NDArray[np.intp]:
+    """Round of each phase ``p = (j - mid) mod rake``: 0 for the rake itself (p = 0),
+    then one level per halving of the spacing (``rake = 8``: p = 4, then 2 and 6, then odd)."""
+    bits = rake.bit_length() - 1
+    trailing = np.array([(p & -p).bit_length() - 1 if p else bits for p in range(rake)])
+    return bits - trailing
+
+
+@dataclass
+class CollisionChecker:
+    """Checks states and motions of ``robot`` in ``world`` over ``space``."""
+
+    world: World
+    space: StateSpace
+    robot: RigidBody | None = None
+    config: CollisionConfig = field(default_factory=CollisionConfig)
+    stats: CollisionStats = field(default_factory=CollisionStats)
+
+    def __post_init__(self) -> None:
+        self.robot = robot_for(self.space, self.robot)
+        if self.space.workspace_dim != self.world.dim:
+            raise CprmInputError(
+                f"the {self.space.name} space is {self.space.workspace_dim}D but the world is {self.world.dim}D"
+            )
+        self._groups = self.robot.radius_groups()
+        self._level_of_phase = rake_levels(self.config.rake)
+        self._round_cache: dict[int, list[NDArray[np.intp]]] = {}
+
+    # -- states --------------------------------------------------------------------
+    def _valid(self, states: FloatArray) -> BoolArray:
+        """Validity without touching the counters."""
+        if self.robot.is_point:
+            return ~self.world.points_collide(self.space.position(states))
+        centers = self.robot.world_centers(self.space, states)
+        hit = np.zeros(states.shape[0], dtype=bool)
+        for radius, idx in self._groups:
+            sub = centers[:, idx, :]
+            hit |= self.world.spheres_collide(sub.reshape(-1, sub.shape[-1]), radius).reshape(sub.shape[:2]).any(axis=1)
+        return ~hit
+
+    def check_states(self, states: ArrayLike) -> BoolArray:
+        """``True`` where a state is collision-free and inside the bounds."""
+        x = np.asarray(states, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] != self.space.dim:
+            raise CprmInputError(f"states must be an array [N, {self.space.dim}], got shape {x.shape}")
+        self.stats.states_checked += x.shape[0]
+        return self._valid(x)
+
+    # -- motions -------------------------------------------------------------------
+    def _rounds(self, width: int) -> list[NDArray[np.intp]]:
+        """Interior slots ``1..width-1`` grouped into the raked-bisection rounds."""
+        if width not in self._round_cache:
+            slots = np.arange(1, width)
+            level = self._level_of_phase[(slots - width // 2) % self.config.rake]
+            self._round_cache[width] = [slots[level == v] for v in np.unique(level)]
+        return self._round_cache[width]
+
+    def segment_counts(self, a: FloatArray, b: FloatArray) -> NDArray[np.intp]:
+        """Number of equal segments each motion is split into."""
+        lengths = self.space.distance(a, b)
+        return np.maximum(np.ceil(lengths / self.config.resolution).astype(np.intp), 1)
+
+    def check_motions(self, a: ArrayLike, b: ArrayLike, endpoints_valid: bool = False) -> BoolArray:
+        """``True`` where the straight motion ``a[i] -> b[i]`` is collision-free."""
+        a = np.asarray(a, dtype=np.float64)
+        b = np.asarray(b, dtype=np.float64)
+        if a.shape != b.shape or a.ndim != 2 or a.shape[1] != self.space.dim:
+            raise CprmInputError(f"motions need two arrays [M, {self.space.dim}] of equal shape, got {a.shape} and {b.shape}")
+        m = a.shape[0]
+        self.stats.motions_checked += m
+        if endpoints_valid:
+            alive = np.ones(m, dtype=bool)
+        else:
+            alive = self.check_states(a) & self.check_states(b)
+        segments = self.segment_counts(a, b)
+        # Bucket motions by segment count (exactly up to 16, then by powers of two), so
+        # a bucket is one dense [motions, slots] array padded at most 2x; padded slots
+        # clamp to t = 1, the endpoint, which is valid.
+        width = np.where(segments <= 16, segments, 1 << np.ceil(np.log2(segments)).astype(np.intp))
+        for w in unique_ints(width[alive & (segments > 1)]):
+            idx = np.flatnonzero(alive & (width == w))
+            a_k, b_k = a.take(idx, axis=0), b.take(idx, axis=0)
+            inv = 1.0 / segments.take(idx)
+            for slots in self._rounds(int(w)):
+                t = np.minimum(slots[None, :] * inv[:, None], 1.0)
+                points = self.space.interpolate(a_k[:, None, :], b_k[:, None, :], t)
+                self.stats.motion_states_checked += t.size
+                ok = self._valid(points.reshape(-1, points.shape[-1])).reshape(t.shape).all(axis=1)
+                if not ok.all():
+                    alive[idx[~ok]] = False
+                    idx, a_k, b_k, inv = idx[ok], a_k[ok], b_k[ok], inv[ok]
+                    if idx.size == 0:
+                        break
+        self.stats.motions_invalid += int(m - alive.sum())
+        return alive

@@ -1,0 +1,183 @@
+"""Worlds made of axis-aligned boxes, checked exactly and fast.
+
+Collision queries are exact. With few boxes, one vectorized pass per box is fastest.
+With many, each ball radius gets a lazily built uniform
+*acceleration grid* over the workspace: a cell is marked free when no inflated box
+touches it, blocked when it lies inside one, and mixed otherwise. A query looks up its
+cell and runs the exact box test only for points that land in mixed cells (a thin shell
+around obstacle boundaries), so most of a batch costs one array lookup.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from cprm.errors import CprmInputError
+from cprm.worlds.base import BoolArray, FloatArray, World
+from cprm.worlds.grid import GridWorld
+
+_FREE, _BLOCKED, _MIXED = 0, 1, 2
+
+
+@dataclass
+class Query:
+    """A start/goal pair stored with a world."""
+
+    start: FloatArray
+    goal: FloatArray
+
+
+@dataclass(eq=False)
+class BoxWorld(World):
+    """Axis-aligned boxes ``[mins[k], maxs[k]]`` inside ``bounds``.
+
+    ``family``, ``seed``, ``params`` and ``exact`` record how a generator made the world
+    and its exact representation for learning; ``queries`` are default problems.
+    """
+
+    bounds: FloatArray
+    mins: FloatArray
+    maxs: FloatArray
+    family: str | None = None
+    seed: int | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    exact: FloatArray | None = None
+    queries: list[Query] = field(default_factory=list)
+    #: Acceleration-grid cells per axis (the finer, the thinner the mixed shell).
+    accel_cells: int | None = None
+    #: Up to this many boxes, testing every box directly beats the grid lookup.
+    direct_test_max_boxes: int = 12
+
+    def __post_init__(self) -> None:
+        self.bounds = np.asarray(self.bounds, dtype=np.float64)
+        d = self.bounds.shape[0] if self.bounds.ndim == 2 else -1
+        if self.bounds.ndim != 2 or self.bounds.shape[1] != 2 or d not in (2, 3):
+            raise CprmInputError(f"world bounds must be [[lo, hi]] for 2 or 3 axes, got {self.bounds.tolist()}")
+        if np.any(self.bounds[:, 1] <= self.bounds[:, 0]) or not np.all(np.isfinite(self.bounds)):
+            raise CprmInputError(f"world bounds need finite lo < hi on every axis, got {self.bounds.tolist()}")
+        self.mins = np.asarray(self.mins, dtype=np.float64).reshape(-1, d)
+        self.maxs = np.asarray(self.maxs, dtype=np.float64).reshape(-1, d)
+        if self.mins.shape != self.maxs.shape:
+            raise CprmInputError("box mins and maxs must have the same shape")
+        bad = np.any(self.mins > self.maxs, axis=1) | ~np.all(np.isfinite(self.mins) & np.isfinite(self.maxs), axis=1)
+        if np.any(bad):
+            k = int(np.flatnonzero(bad)[0])
+            raise CprmInputError(f"box {k} needs finite min <= max, got min {self.mins[k].tolist()} max {self.maxs[k].tolist()}")
+        if self.exact is not None:
+            self.exact = np.asarray(self.exact, dtype=np.float64)
+        if self.accel_cells is None:
+            self.accel_cells = 512 if d == 2 else 96
+        self._accel: dict[float, tuple[np.ndarray, FloatArray]] = {}
+
+    @property
+    def n_boxes(self) -> int:
+        return int(self.mins.shape[0])
+
+    # -- exact tests ---------------------------------------------------------------
+    def _exact_collide(self, centers: FloatArray, radius: float) -> BoolArray:
+        """Exact ball-versus-boxes test, one vectorized pass per box."""
+        hit = np.zeros(centers.shape[0], dtype=bool)
+        r2 = radius * radius
+        for lo, hi in zip(self.mins, self.maxs):
+            if radius <= 0.0:
+                inside = np.ones(centers.shape[0], dtype=bool)
+                for k in range(self.dim):
+                    c = centers[:, k]
+                    inside &= (c >= lo[k]) & (c <= hi[k])
+                hit |= inside
+            else:
+                gap = np.maximum(np.maximum(lo - centers, centers - hi), 0.0)
+                hit |= np.einsum("ij,ij->i", gap, gap) <= r2
+        return hit
+
+    def _accel_grid(self, radius: float) -> tuple[np.ndarray, FloatArray]:
+        """Cell labels (free/blocked/mixed) for balls of ``radius``, built once."""
+        key = float(radius)
+        if key not in self._accel:
+            g = int(self.accel_cells)
+            lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+            size = (hi - lo) / g
+            labels = np.full((g,) * self.dim, _FREE, dtype=np.uint8)
+            for blo, bhi in zip(self.mins, self.maxs):
+                # Cells the inflated box may touch are mixed; one extra cell each side
+                # absorbs rounding in the point-to-cell map, so a free label is certain.
+                t_lo = np.floor((blo - radius - lo) / size).astype(int) - 1
+                t_hi = np.floor((bhi + radius - lo) / size).astype(int) + 2
+                touch = tuple(slice(max(a, 0), min(b, g)) for a, b in zip(t_lo, t_hi))
+                if any(s.stop <= s.start for s in touch):
+                    continue
+                sub = labels[touch]
+                sub[sub == _FREE] = _MIXED
+                # Cells with a one-cell margin inside the un-inflated box are blocked for
+                # every radius (a ball centred inside a box always touches it).
+                i_lo = np.ceil((blo - lo) / size).astype(int) + 1
+                i_hi = np.floor((bhi - lo) / size).astype(int) - 1
+                inner = tuple(slice(max(a, 0), min(b, g)) for a, b in zip(i_lo, i_hi))
+                if all(s.stop > s.start for s in inner):
+                    labels[inner] = _BLOCKED
+            self._accel[key] = (labels, size)
+        return self._accel[key]
+
+    def spheres_collide(self, centers: FloatArray, radius: float) -> BoolArray:
+        centers = np.asarray(centers, dtype=np.float64)
+        flat = centers.reshape(-1, self.dim)
+        if self.n_boxes <= self.direct_test_max_boxes:
+            hit = self._exact_collide(flat, radius)
+        else:
+            hit = self._accelerated_collide(flat, radius)
+        hit |= self.out_of_bounds(flat, radius)
+        return hit.reshape(centers.shape[:-1])
+
+    def _accelerated_collide(self, flat: FloatArray, radius: float) -> BoolArray:
+        labels, size = self._accel_grid(radius)
+        g = labels.shape[0]
+        cell = np.zeros(flat.shape[0], dtype=np.intp)
+        for k in range(self.dim):
+            i = ((flat[:, k] - self.bounds[k, 0]) * (1.0 / size[k])).astype(np.intp)
+            np.clip(i, 0, g - 1, out=i)
+            cell = cell * g + i
+        lab = labels.ravel().take(cell)
+        hit = lab == _BLOCKED
+        mixed = np.flatnonzero(lab == _MIXED)
+        if mixed.size:
+            hit[mixed] = self._exact_collide(flat[mixed], radius)
+        return hit
+
+    def free_volume_fraction_hint(self) -> float:
+        """Exact free fraction for disjoint boxes (an upper bound on the blocked part otherwise)."""
+        lo = np.clip(self.mins, self.bounds[:, 0], self.bounds[:, 1])
+        hi = np.clip(self.maxs, self.bounds[:, 0], self.bounds[:, 1])
+        blocked = float(np.prod(hi - lo, axis=1).sum()) if self.n_boxes else 0.0
+        total = float(np.prod(self.bounds[:, 1] - self.bounds[:, 0]))
+        return max(1.0 - blocked / total, 1e-6)
+
+    def rasterize(self, cells_per_axis: int | tuple[int, ...]) -> GridWorld:
+        """An occupancy grid of this world: a cell is occupied iff its centre is in a box.
+
+        ``cells_per_axis`` may be one number or one per axis; cells are square only when
+        the bounds are, so pass per-axis counts proportional to the extents otherwise.
+        """
+        shape = (cells_per_axis,) * self.dim if isinstance(cells_per_axis, int) else tuple(cells_per_axis)
+        if len(shape) != self.dim or min(shape) < 1:
+            raise CprmInputError(f"rasterize needs {self.dim} positive cell counts, got {shape}")
+        ext = self.bounds[:, 1] - self.bounds[:, 0]
+        res = ext / np.array(shape)
+        if not np.allclose(res, res[0], rtol=1e-9):
+            raise CprmInputError(f"cells must be square: extents {ext.tolist()} over {shape} give sizes {res.tolist()}")
+        axes = [self.bounds[k, 0] + res[k] * (np.arange(shape[k]) + 0.5) for k in range(self.dim)]
+        occupied = np.zeros(shape, dtype=bool)
+        for blo, bhi in zip(self.mins, self.maxs):
+            sl = tuple(
+                slice(int(np.searchsorted(axes[k], blo[k], "left")), int(np.searchsorted(axes[k], bhi[k], "right")))
+                for k in range(self.dim)
+            )
+            occupied[sl] = True
+        return GridWorld(np.where(occupied, 100, 0), float(res[0]), self.bounds[:, 0])
+
+    def __repr__(self) -> str:
+        return f"BoxWorld(family={self.family!r}, seed={self.seed}, boxes={self.n_boxes}, bounds={self.bounds.tolist()})"
+

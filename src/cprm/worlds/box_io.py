@@ -1,0 +1,153 @@
+"""The box-world JSON format, version 1.
+
+::
+
+    {
+      "format": "cprm-box-world",
+      "version": 1,
+      "bounds": [[0, 1], [0, 1]],
+      "boxes": [{"min": [0.4, 0.0], "max": [0.45, 0.3]}, ...],
+      "family": "narrow2d",          # optional: generator that made it
+      "seed": 3,                     # optional: its seed
+      "params": {"gap": 0.02},       # optional: its parameters
+      "exact": [0.42, 0.31, ...],    # optional: the family's exact representation
+      "queries": [{"start": [...], "goal": [...]}]   # optional: default problems
+    }
+
+Unknown top-level keys are rejected so typos do not pass silently. Every error names
+the file and the field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cprm.errors import CprmInputError
+from cprm.worlds.box import BoxWorld, Query
+
+FORMAT = "cprm-box-world"
+VERSION = 1
+_KEYS = {"format", "version", "bounds", "boxes", "family", "seed", "params", "exact", "queries"}
+
+
+def box_world_to_dict(world: BoxWorld) -> dict[str, Any]:
+    """The JSON-ready dict for ``world``."""
+    out: dict[str, Any] = {
+        "format": FORMAT,
+        "version": VERSION,
+        "bounds": world.bounds.tolist(),
+        "boxes": [{"min": lo.tolist(), "max": hi.tolist()} for lo, hi in zip(world.mins, world.maxs)],
+    }
+    if world.family is not None:
+        out["family"] = world.family
+    if world.seed is not None:
+        out["seed"] = int(world.seed)
+    if world.params:
+        out["params"] = dict(world.params)
+    if world.exact is not None:
+        out["exact"] = world.exact.tolist()
+    if world.queries:
+        out["queries"] = [{"start": q.start.tolist(), "goal": q.goal.tolist()} for q in world.queries]
+    return out
+
+
+def save_box_world(world: BoxWorld, path: str | os.PathLike) -> None:
+    """Write ``world`` as JSON, atomically (a temp file, then a rename)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(box_world_to_dict(world), indent=1) + "\n")
+    os.replace(tmp, path)
+
+
+def load_box_world(path: str | os.PathLike) -> BoxWorld:
+    """Read and validate a box-world JSON file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CprmInputError(f"{path}: cannot read world file ({exc.strerror})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CprmInputError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    return box_world_from_dict(data, str(path))
+
+
+def _vector(value: Any, where: str, length: int | None = None) -> np.ndarray:
+    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise CprmInputError(f"{where} must be a list of numbers, got {json.dumps(value)[:60]}")
+    arr = np.asarray(value, dtype=np.float64)
+    if length is not None and arr.shape != (length,):
+        raise CprmInputError(f"{where} must have {length} numbers, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise CprmInputError(f"{where} contains a non-finite number")
+    return arr
+
+
+def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
+    """Validate a parsed box-world document; ``source`` names it in errors."""
+    if not isinstance(data, dict):
+        raise CprmInputError(f"{source}: top level must be a JSON object")
+    fmt = data.get("format")
+    if fmt != FORMAT:
+        raise CprmInputError(f"{source}: field 'format' must be {FORMAT!r}, got {fmt!r}")
+    version = data.get("version")
+    if version != VERSION:
+        raise CprmInputError(f"{source}: field 'version' is {version!r}; this cprm reads version {VERSION}")
+    extra = sorted(set(data) - _KEYS)
+    if extra:
+        raise CprmInputError(f"{source}: unknown field {extra[0]!r} (known: {', '.join(sorted(_KEYS))})")
+    if "bounds" not in data:
+        raise CprmInputError(f"{source}: missing field 'bounds'")
+    bounds_raw = data["bounds"]
+    if not isinstance(bounds_raw, list) or len(bounds_raw) not in (2, 3):
+        raise CprmInputError(f"{source}: field 'bounds' must list 2 or 3 [lo, hi] pairs")
+    bounds = np.stack([_vector(b, f"{source}: field 'bounds[{k}]'", 2) for k, b in enumerate(bounds_raw)])
+    if np.any(bounds[:, 1] <= bounds[:, 0]):
+        raise CprmInputError(f"{source}: field 'bounds' needs lo < hi on every axis, got {bounds.tolist()}")
+    d = bounds.shape[0]
+    boxes = data.get("boxes")
+    if not isinstance(boxes, list):
+        raise CprmInputError(f"{source}: field 'boxes' must be a list of {{'min': [...], 'max': [...]}}")
+    mins = np.zeros((len(boxes), d))
+    maxs = np.zeros((len(boxes), d))
+    for k, box in enumerate(boxes):
+        if not isinstance(box, dict) or set(box) != {"min", "max"}:
+            raise CprmInputError(f"{source}: field 'boxes[{k}]' must have exactly the keys 'min' and 'max'")
+        mins[k] = _vector(box["min"], f"{source}: field 'boxes[{k}].min'", d)
+        maxs[k] = _vector(box["max"], f"{source}: field 'boxes[{k}].max'", d)
+        if np.any(mins[k] > maxs[k]):
+            raise CprmInputError(f"{source}: field 'boxes[{k}]' has min > max ({mins[k].tolist()} > {maxs[k].tolist()})")
+    family = data.get("family")
+    if family is not None and not isinstance(family, str):
+        raise CprmInputError(f"{source}: field 'family' must be a string")
+    seed = data.get("seed")
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or seed < 0):
+        raise CprmInputError(f"{source}: field 'seed' must be a non-negative integer, got {seed!r}")
+    params = data.get("params", {})
+    if not isinstance(params, dict):
+        raise CprmInputError(f"{source}: field 'params' must be an object")
+    for key, value in params.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise CprmInputError(f"{source}: field 'params.{key}' is not finite")
+    exact = data.get("exact")
+    exact_arr = None if exact is None else _vector(exact, f"{source}: field 'exact'")
+    queries_raw = data.get("queries", [])
+    if not isinstance(queries_raw, list):
+        raise CprmInputError(f"{source}: field 'queries' must be a list")
+    queries = []
+    for k, q in enumerate(queries_raw):
+        if not isinstance(q, dict) or set(q) != {"start", "goal"}:
+            raise CprmInputError(f"{source}: field 'queries[{k}]' must have exactly the keys 'start' and 'goal'")
+        start = _vector(q["start"], f"{source}: field 'queries[{k}].start'")
+        goal = _vector(q["goal"], f"{source}: field 'queries[{k}].goal'")
+        if start.shape != goal.shape:
+            raise CprmInputError(f"{source}: field 'queries[{k}]' start and goal differ in dimension")
+        queries.append(Query(start, goal))
+    return BoxWorld(bounds, mins, maxs, family=family, seed=seed, params=params, exact=exact_arr, queries=queries)

@@ -1,0 +1,196 @@
+"""Seeded generators of world families, with typed parameters.
+
+A family is a parameter dataclass plus a function ``(rng, params) -> BoxWorld``.
+``generate_world(name, seed, params)`` is deterministic: the same seed and parameters
+give the same world, so a dataset is reproducible from its manifest alone.
+
+``narrow2d``
+    The unit square crossed by 1 to ``max_walls`` vertical walls (perpendicular to x),
+    each with one gap. Wall centres are at least ``min_spacing`` apart and lie in
+    ``[margin, 1 - margin]``; the default query runs from the left strip to the right.
+    Exact representation: the gap centres ``(x, y)``, sorted by x and padded with
+    ``-1`` to ``max_walls`` rows, flattened to ``2 * max_walls`` numbers.
+``narrow3d``
+    The same in the unit cube: slabs perpendicular to x, each with one square hole of
+    side ``gap``. The default gap is wider than in 2D (0.05) because the chance of a
+    uniform sample landing in a hole scales with its area, not its width. Exact
+    representation: hole centres ``(x, y, z)``, padded to ``3 * max_walls`` numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from cprm.errors import CprmInputError
+from cprm.worlds.box import BoxWorld, Query
+
+EXACT_PAD = -1.0
+
+
+@dataclass
+class NarrowParams:
+    """Parameters shared by the narrow-passage families (lengths in workspace units)."""
+
+    #: Number of walls; 0 draws it uniformly from 1..max_walls.
+    walls: int = 0
+    #: Upper bound on walls, and the padded size of the exact representation.
+    max_walls: int = 3
+    #: Gap width (2D) or hole side (3D).
+    gap: float = 0.02
+    #: Wall thickness along x.
+    thickness: float = 0.05
+    #: Minimum distance between wall centres.
+    min_spacing: float = 0.15
+    #: Walls stay in [margin, 1 - margin] along x; start and goal lie outside that band.
+    margin: float = 0.1
+    #: Gap centres stay this far (plus half the gap) from the outer walls.
+    gap_margin: float = 0.05
+
+    def check(self) -> None:
+        """Reject parameter sets that cannot produce a valid world."""
+        if not 1 <= self.max_walls <= 16:
+            raise CprmInputError(f"param max_walls must be in 1..16, got {self.max_walls}")
+        if not 0 <= self.walls <= self.max_walls:
+            raise CprmInputError(f"param walls must be in 0..max_walls={self.max_walls}, got {self.walls}")
+        for name in ("gap", "thickness", "min_spacing", "margin"):
+            if not getattr(self, name) > 0:
+                raise CprmInputError(f"param {name} must be positive, got {getattr(self, name)}")
+        if self.gap + 2 * self.gap_margin >= 1:
+            raise CprmInputError(f"param gap={self.gap} with gap_margin={self.gap_margin} leaves no room for walls")
+        if self.thickness >= self.min_spacing:
+            raise CprmInputError(f"param thickness={self.thickness} must be below min_spacing={self.min_spacing}")
+        if self.margin <= self.thickness / 2 or self.margin >= 0.5:
+            raise CprmInputError(f"param margin={self.margin} must lie between thickness/2 and 0.5")
+        band = 1 - 2 * self.margin
+        need = (max(self.walls, 1) if self.walls else self.max_walls) - 1
+        if need * self.min_spacing > band:
+            raise CprmInputError(
+                f"{need + 1} walls at min_spacing={self.min_spacing} do not fit in [{self.margin}, {1 - self.margin}]"
+            )
+
+
+def _narrow3d_defaults() -> NarrowParams:
+    return NarrowParams(gap=0.05)
+
+
+def _wall_positions(rng: np.random.Generator, p: NarrowParams) -> np.ndarray:
+    """Wall centres with exact minimum spacing: uniform order statistics, then shifted."""
+    k = p.walls or int(rng.integers(1, p.max_walls + 1))
+    slack = (1 - 2 * p.margin) - (k - 1) * p.min_spacing
+    u = np.sort(rng.uniform(0.0, slack, size=k))
+    return p.margin + u + p.min_spacing * np.arange(k)
+
+
+def _default_query(rng: np.random.Generator, p: NarrowParams, d: int) -> Query:
+    lo, hi = 0.1, 0.9
+    start = np.concatenate([[p.margin / 2], rng.uniform(lo, hi, d - 1)])
+    goal = np.concatenate([[1 - p.margin / 2], rng.uniform(lo, hi, d - 1)])
+    return Query(start, goal)
+
+
+def _narrow(rng: np.random.Generator, p: NarrowParams, d: int, name: str) -> BoxWorld:
+    p.check()
+    xs = _wall_positions(rng, p)
+    half_gap, half_t = p.gap / 2, p.thickness / 2
+    centres = rng.uniform(p.gap_margin + half_gap, 1 - p.gap_margin - half_gap, size=(len(xs), d - 1))
+    mins, maxs = [], []
+    for x, c in zip(xs, centres):
+        x0, x1 = x - half_t, x + half_t
+        if d == 2:
+            (y,) = c
+            mins += [[x0, 0.0], [x0, y + half_gap]]
+            maxs += [[x1, y - half_gap], [x1, 1.0]]
+        else:
+            y, z = c
+            mins += [[x0, 0.0, 0.0], [x0, y + half_gap, 0.0], [x0, y - half_gap, 0.0], [x0, y - half_gap, z + half_gap]]
+            maxs += [[x1, y - half_gap, 1.0], [x1, 1.0, 1.0], [x1, y + half_gap, z - half_gap], [x1, y + half_gap, 1.0]]
+    exact = np.full((p.max_walls, d), EXACT_PAD)
+    exact[: len(xs)] = np.column_stack([xs, centres])
+    return BoxWorld(
+        bounds=np.array([[0.0, 1.0]] * d),
+        mins=np.array(mins),
+        maxs=np.array(maxs),
+        family=name,
+        params=dataclasses.asdict(p),
+        exact=exact.ravel(),
+        queries=[_default_query(rng, p, d)],
+    )
+
+
+@dataclass(frozen=True)
+class Family:
+    """A registered world family."""
+
+    name: str
+    default_params: Callable[[], Any]
+    build: Callable[[np.random.Generator, Any], BoxWorld]
+    summary: str
+
+
+FAMILIES: dict[str, Family] = {
+    "narrow2d": Family(
+        "narrow2d", NarrowParams, lambda rng, p: _narrow(rng, p, 2, "narrow2d"),
+        "unit square, 1-3 walls each with one gap",
+    ),
+    "narrow3d": Family(
+        "narrow3d", _narrow3d_defaults, lambda rng, p: _narrow(rng, p, 3, "narrow3d"),
+        "unit cube, 1-3 slabs each with one square hole",
+    ),
+}
+
+
+def get_family(name: str) -> Family:
+    """The family called ``name``, or a clear error listing the known ones."""
+    try:
+        return FAMILIES[name]
+    except KeyError:
+        raise CprmInputError(f"unknown world family {name!r}; known: {', '.join(sorted(FAMILIES))}") from None
+
+
+def make_params(family: str, overrides: dict[str, Any] | None = None) -> Any:
+    """The family's default parameters with ``overrides`` applied and type-checked."""
+    params = get_family(family).default_params()
+    fields = {f.name: f for f in dataclasses.fields(params)}
+    for key, value in (overrides or {}).items():
+        if key not in fields:
+            raise CprmInputError(f"unknown param {key!r} for family {family}; known: {', '.join(fields)}")
+        kind = type(getattr(params, key))
+        try:
+            if kind is int and isinstance(value, str):
+                cast = int(value)
+            elif kind is int and isinstance(value, float) and value.is_integer():
+                cast = int(value)
+            else:
+                cast = kind(value)
+        except (TypeError, ValueError):
+            raise CprmInputError(f"param {key}={value!r} is not a valid {kind.__name__}") from None
+        if isinstance(cast, float) and not np.isfinite(cast):
+            raise CprmInputError(f"param {key}={value!r} must be finite")
+        setattr(params, key, cast)
+    return params
+
+
+def parse_param_strings(items: list[str] | tuple[str, ...]) -> dict[str, str]:
+    """Parse CLI ``key=value`` strings into a dict (values stay strings until typed)."""
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise CprmInputError(f"--param {item!r} must look like key=value")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def generate_world(family: str, seed: int, params: dict[str, Any] | None = None) -> BoxWorld:
+    """Generate the world of ``family`` for ``seed`` (deterministic)."""
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise CprmInputError(f"seed must be a non-negative integer, got {seed!r}")
+    fam = get_family(family)
+    p = make_params(family, params)
+    world = fam.build(np.random.default_rng(int(seed)), p)
+    world.seed = int(seed)
+    return world

@@ -1,0 +1,109 @@
+"""Occupancy-grid worlds in 2D and 3D, each with a Euclidean distance field.
+
+Cell values follow ``nav_msgs/OccupancyGrid``: ``0`` free, ``100`` occupied, values in
+between are occupancy probabilities in percent (ROS ``scale`` mode) and ``-1`` is
+unknown. The array is indexed ``cells[ix, iy(, iz)]`` (x first), so cell ``i`` covers
+``origin + resolution * [i, i + 1)`` along each axis. File readers flip image rows.
+
+A cell *blocks* the robot when its value is at least ``occupied_at`` or, if
+``unknown_is_obstacle``, when it is unknown. The distance field holds, for each cell,
+the distance from its centre to the centre of the nearest blocking cell (0 for blocking
+cells), computed by ``scipy.ndimage.distance_transform_edt``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
+
+from cprm.errors import CprmInputError
+from cprm.worlds.base import BoolArray, FloatArray, World
+
+
+class GridWorld(World):
+    """A world given by an occupancy grid.
+
+    Balls are checked against the distance field: a ball of radius ``r`` centred in a
+    cell with field value ``D`` collides when ``D - resolution * sqrt(d) < r``. That
+    bound is conservative (it never misses a collision) and is exact for points
+    (``r = 0`` looks up the cell itself).
+    """
+
+    def __init__(
+        self,
+        cells: ArrayLike,
+        resolution: float,
+        origin: ArrayLike | None = None,
+        occupied_at: int = 50,
+        unknown_is_obstacle: bool = True,
+    ):
+        c = np.asarray(cells)
+        if c.ndim not in (2, 3) or min(c.shape) < 1:
+            raise CprmInputError(f"grid cells must be a 2D or 3D array, got shape {c.shape}")
+        if not np.issubdtype(c.dtype, np.integer):
+            if c.dtype == np.bool_:
+                c = np.where(c, 100, 0)
+            else:
+                raise CprmInputError(f"grid cells must be integers in -1..100 or booleans, got {c.dtype}")
+        if c.size and (c.min() < -1 or c.max() > 100):
+            raise CprmInputError("grid cells must lie in -1..100 (-1 unknown, 0 free, 100 occupied)")
+        if not (resolution > 0 and math.isfinite(resolution)):
+            raise CprmInputError(f"grid resolution must be a positive number, got {resolution}")
+        if not (0 < occupied_at <= 100):
+            raise CprmInputError(f"occupied_at must lie in 1..100, got {occupied_at}")
+        self.cells: NDArray[np.int8] = c.astype(np.int8)
+        self.resolution = float(resolution)
+        o = np.zeros(c.ndim) if origin is None else np.asarray(origin, dtype=np.float64)
+        if o.shape != (c.ndim,) or not np.all(np.isfinite(o)):
+            raise CprmInputError(f"grid origin must be {c.ndim} finite numbers, got {np.asarray(origin).tolist()}")
+        self.origin: FloatArray = o
+        self.occupied_at = int(occupied_at)
+        self.unknown_is_obstacle = bool(unknown_is_obstacle)
+        self.shape = tuple(int(s) for s in c.shape)
+        self.bounds = np.stack([o, o + self.resolution * np.array(self.shape)], axis=1)
+        self.blocked: BoolArray = (self.cells >= self.occupied_at) | (
+            (self.cells < 0) & self.unknown_is_obstacle
+        )
+        self._distance: FloatArray | None = None
+
+    @property
+    def distance_field(self) -> FloatArray:
+        """Distance (world units) from each cell centre to the nearest blocking cell centre."""
+        if self._distance is None:
+            if self.blocked.any():
+                self._distance = ndimage.distance_transform_edt(~self.blocked) * self.resolution
+            else:
+                self._distance = np.full(self.shape, np.inf)
+        return self._distance
+
+    def cell_index(self, points: FloatArray) -> tuple[NDArray[np.intp], BoolArray]:
+        """Integer cell indices of points, clipped into the grid, and an inside-mask."""
+        idx = np.floor((np.asarray(points, dtype=np.float64) - self.origin) / self.resolution).astype(np.intp)
+        shape = np.array(self.shape)
+        inside = np.all((idx >= 0) & (idx < shape), axis=-1)
+        return np.clip(idx, 0, shape - 1), inside
+
+    def cell_centers(self) -> FloatArray:
+        """Centres of all cells, ``float[*shape, d]``."""
+        axes = [self.origin[k] + self.resolution * (np.arange(n) + 0.5) for k, n in enumerate(self.shape)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+
+    def spheres_collide(self, centers: FloatArray, radius: float) -> BoolArray:
+        centers = np.asarray(centers, dtype=np.float64)
+        idx, inside = self.cell_index(centers)
+        key = tuple(idx[..., k] for k in range(self.dim))
+        if radius <= 0.0:
+            hit = self.blocked[key]
+        else:
+            slack = self.resolution * math.sqrt(self.dim)
+            hit = self.distance_field[key] - slack < radius
+        return hit | ~inside | self.out_of_bounds(centers, radius)
+
+    def free_volume_fraction_hint(self) -> float:
+        return float(1.0 - self.blocked.mean())
+
+    def __repr__(self) -> str:
+        return f"GridWorld(shape={self.shape}, resolution={self.resolution}, origin={self.origin.tolist()})"
