@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from cprm.arrays import unique_ints
 from cprm.errors import CprmInputError
 from cprm.robots import RigidBody, robot_for
-from cprm.spaces import FloatArray, StateSpace
+from cprm.spaces import BoxSpace, FloatArray, StateSpace
 from cprm.worlds.base import World
 
 BoolArray = NDArray[np.bool_]
@@ -99,6 +99,11 @@ class CollisionChecker:
         self._groups = self.robot.radius_groups()
         self._level_of_phase = rake_levels(self.config.rake)
         self._round_cache: dict[int, list[NDArray[np.intp]]] = {}
+
+    @classmethod
+    def point_robot(cls, world: World, config: CollisionConfig | None = None) -> "CollisionChecker":
+        """A point robot in the box space spanned by the world's bounds."""
+        return cls(world, BoxSpace(world.bounds), None, config or CollisionConfig())
 
     # -- states --------------------------------------------------------------------
     def _valid(self, states: FloatArray) -> BoolArray:

@@ -1,0 +1,202 @@
+"""The ``cprm`` command.
+
+Exit status: 0 success, 1 planning found no path (results still written), 2 bad input
+(one line on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from cprm import __version__
+from cprm.collision import CollisionChecker, CollisionConfig
+from cprm.errors import CprmInputError
+from cprm.planners import PLANNERS, PRMConfig, PlanResult, config_dict
+from cprm.roadmap import RoadmapConfig
+from cprm.worlds import BoxWorld, World, generate_world, load_world, save_world
+from cprm.worlds.families import FAMILIES, parse_param_strings
+
+
+def _parse_state(text: str, what: str) -> np.ndarray:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise CprmInputError(f"--{what} {text!r} must be comma-separated numbers, e.g. 0.1,0.5") from None
+    return np.array(values)
+
+
+def _write_json(path: str | os.PathLike, data: Any) -> None:
+    """Write JSON atomically, so a failed run never leaves half a file."""
+    p = Path(path)
+    if p.parent and not p.parent.exists():
+        raise CprmInputError(f"{p}: directory {p.parent} does not exist")
+    tmp = p.with_name(p.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    os.replace(tmp, p)
+
+
+def _endpoints(world: World, start: str | None, goal: str | None, source: str) -> tuple[np.ndarray, np.ndarray]:
+    if (start is None) != (goal is None):
+        raise CprmInputError("give both --start and --goal, or neither to use the world's first query")
+    if start is not None and goal is not None:
+        return _parse_state(start, "start"), _parse_state(goal, "goal")
+    queries = world.queries if isinstance(world, BoxWorld) else []
+    if not queries:
+        raise CprmInputError(f"{source}: the world has no queries; pass --start and --goal")
+    return queries[0].start, queries[0].goal
+
+
+def run_plan(
+    world: World,
+    source: str,
+    start: str | None,
+    goal: str | None,
+    planner_name: str,
+    config: PRMConfig,
+    collision: CollisionConfig,
+    json_out: str | None,
+    plot_out: str | None,
+) -> PlanResult:
+    """Plan once and write the requested outputs (shared by ``plan`` and ``demo``)."""
+    s, g = _endpoints(world, start, goal, source)
+    checker = CollisionChecker.point_robot(world, collision)
+    result = PLANNERS[planner_name](checker, config).plan(s, g)
+    if json_out:
+        data = result.to_json()
+        data.update(
+            world=source, start=s.tolist(), goal=g.tolist(), config=config_dict(config),
+            collision_config={"resolution": collision.resolution, "rake": collision.rake}, cprm_version=__version__,
+        )
+        _write_json(json_out, data)
+    if plot_out:
+        from cprm.plots import plot_plan
+
+        i, j, _ = result.roadmap.edges()
+        status = f"cost {result.cost:.3f}" if result.success else "no path"
+        title = f"{planner_name} PRM, n={config.n}, seed={config.seed}: {status}, {result.timings['total'] * 1e3:.0f} ms"
+        plot_plan(plot_out, world, checker.space, result.roadmap.nodes, np.column_stack([i, j]), result.path, s, g, title)
+    return result
+
+
+def _summary(result: PlanResult) -> str:
+    t = result.timings
+    head = f"path found, cost {result.cost:.4f}, {len(result.path)} states" if result.success else "no path found"
+    rm = result.roadmap
+    return (
+        f"{head}; roadmap {rm.n_nodes} nodes, {rm.n_edges} edges, r_n={result.build.radius:.4f}; "
+        f"time sample {t['sample'] * 1e3:.1f} ms, connect {t['connect'] * 1e3:.1f} ms, "
+        f"search {t['search'] * 1e3:.1f} ms, total {t['total'] * 1e3:.1f} ms"
+    )
+
+
+planner_options = [
+    click.option("--planner", type=click.Choice(sorted(PLANNERS)), default="uniform", show_default=True),
+    click.option("--n", "n", type=int, default=2000, show_default=True, help="Roadmap samples."),
+    click.option("--seed", type=int, default=0, show_default=True),
+    click.option("--connection", type=click.Choice(["radius", "knearest"]), default="radius", show_default=True),
+    click.option("--gamma", "gamma", type=float, default=1.1, show_default=True, help="PRM* multiplier: gamma = this * gamma*."),
+    click.option("--query-connection", type=click.Choice(["radius", "global"]), default="radius", show_default=True),
+    click.option("--resolution", type=float, default=CollisionConfig.resolution, show_default=True, help="Motion-check step."),
+]
+
+
+def with_planner_options(f: Any) -> Any:
+    for option in reversed(planner_options):
+        f = option(f)
+    return f
+
+
+def _configs(n: int, seed: int, connection: str, gamma: float, query_connection: str, resolution: float) -> tuple[PRMConfig, CollisionConfig]:
+    if not math.isfinite(gamma):
+        raise CprmInputError(f"--gamma must be finite, got {gamma}")
+    rcfg = RoadmapConfig(connection=connection, gamma_multiplier=gamma)  # type: ignore[arg-type]
+    return PRMConfig(n=n, seed=seed, roadmap=rcfg, query_connection=query_connection), CollisionConfig(resolution=resolution)  # type: ignore[arg-type]
+
+
+@click.group()
+@click.version_option(__version__, prog_name="cprm")
+def cli() -> None:
+    """Learned Critical Probabilistic Roadmaps."""
+
+
+@cli.group()
+def world() -> None:
+    """Generate and inspect worlds."""
+
+
+@world.command("generate")
+@click.option("--family", required=True, type=click.Choice(sorted(FAMILIES)))
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--param", "params", multiple=True, help="Family parameter key=value (repeatable).")
+@click.option("--out", required=True, type=click.Path(dir_okay=False))
+def world_generate(family: str, seed: int, params: tuple[str, ...], out: str) -> None:
+    """Generate a seeded world of FAMILY and save it (.json)."""
+    w = generate_world(family, seed, parse_param_strings(params))
+    if not out.lower().endswith(".json"):
+        raise CprmInputError(f"{out}: generated box worlds are saved as .json")
+    if Path(out).parent and not Path(out).parent.exists():
+        raise CprmInputError(f"{out}: directory {Path(out).parent} does not exist")
+    save_world(w, out)
+    click.echo(f"wrote {out}: {family}, seed {seed}, {w.n_boxes} boxes")
+
+
+@cli.command()
+@click.option("--world", "world_path", required=True, type=str, help="World file (.json, .yaml, .npz).")
+@click.option("--start", type=str, default=None, help="Start state, e.g. 0.05,0.5.")
+@click.option("--goal", type=str, default=None, help="Goal state.")
+@with_planner_options
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
+@click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
+def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: int, seed: int, connection: str,
+         gamma: float, query_connection: str, resolution: float, json_out: str | None, plot_out: str | None) -> None:
+    """Plan from start to goal in a world file."""
+    config, collision = _configs(n, seed, connection, gamma, query_connection, resolution)
+    w = load_world(world_path)
+    result = run_plan(w, world_path, start, goal, planner, config, collision, json_out, plot_out)
+    click.echo(_summary(result))
+    sys.exit(0 if result.success else 1)
+
+
+@cli.command()
+@click.option("--out-dir", type=click.Path(file_okay=False), default="demo_out", show_default=True)
+@click.option("--family", type=click.Choice(sorted(FAMILIES)), default="narrow2d", show_default=True)
+@click.option("--world-seed", type=int, default=0, show_default=True)
+@with_planner_options
+def demo(out_dir: str, family: str, world_seed: int, planner: str, n: int, seed: int, connection: str,
+         gamma: float, query_connection: str, resolution: float) -> None:
+    """Generate a world, plan in it, and write world.json, result.json and plan.png."""
+    config, collision = _configs(n, seed, connection, gamma, query_connection, resolution)
+    os.makedirs(out_dir, exist_ok=True)
+    w = generate_world(family, world_seed)
+    world_file = os.path.join(out_dir, "world.json")
+    save_world(w, world_file)
+    result = run_plan(w, world_file, None, None, planner, config, collision,
+                      os.path.join(out_dir, "result.json"), os.path.join(out_dir, "plan.png"))
+    click.echo(f"world {world_file}; " + _summary(result))
+    click.echo(f"wrote {out_dir}/result.json and {out_dir}/plan.png")
+    sys.exit(0 if result.success else 1)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point: bad input becomes one line on stderr and exit status 2."""
+    try:
+        cli.main(args=argv, prog_name="cprm", standalone_mode=False)
+    except CprmInputError as exc:
+        click.echo(f"cprm: error: {exc}", err=True)
+        sys.exit(2)
+    except click.exceptions.Abort:
+        click.echo("cprm: aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        click.echo(f"cprm: error: {exc.format_message()}", err=True)
+        sys.exit(exc.exit_code)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)

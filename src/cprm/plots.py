@@ -1,0 +1,86 @@
+"""Figures of worlds, roadmaps and paths (matplotlib, Agg backend, no display needed)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+from cprm.spaces import FloatArray, StateSpace  # noqa: E402
+from cprm.worlds.base import World  # noqa: E402
+from cprm.worlds.box import BoxWorld  # noqa: E402
+from cprm.worlds.grid import GridWorld  # noqa: E402
+
+#: Beyond this many edges, a deterministic subset is drawn (the title says so).
+MAX_DRAWN_EDGES = 60_000
+
+
+def draw_world(ax: Any, world: World) -> None:
+    """Obstacles in grey over the workspace bounds (2D, or the x-y projection of 3D)."""
+    (x0, x1), (y0, y1) = world.bounds[0], world.bounds[1]
+    if isinstance(world, BoxWorld):
+        for lo, hi in zip(world.mins, world.maxs):
+            ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], color="0.35", alpha=0.5 if world.dim == 3 else 1.0, lw=0))
+    elif isinstance(world, GridWorld):
+        blocked = world.blocked if world.dim == 2 else world.blocked.mean(axis=2)
+        ax.imshow(blocked.T.astype(float), origin="lower", extent=(x0, x1, y0, y1), cmap="Greys", vmin=0, vmax=1.4, interpolation="nearest")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, color="k", lw=1))
+
+
+def draw_roadmap(ax: Any, space: StateSpace, nodes: FloatArray, edges: np.ndarray) -> str:
+    """Edges as thin lines and nodes as dots (positions only); returns a note on subsampling."""
+    pos = space.position(nodes)[:, :2]
+    note = ""
+    if len(edges) > MAX_DRAWN_EDGES:
+        keep = np.random.default_rng(0).choice(len(edges), MAX_DRAWN_EDGES, replace=False)
+        note = f" (showing {MAX_DRAWN_EDGES} of {len(edges)} edges)"
+        edges = edges[keep]
+    if len(edges):
+        ax.add_collection(LineCollection(pos[edges], colors="tab:blue", linewidths=0.3, alpha=0.35))
+    ax.scatter(pos[:, 0], pos[:, 1], s=2, c="tab:blue", lw=0)
+    return note
+
+
+def draw_path(ax: Any, space: StateSpace, path: FloatArray, start: FloatArray, goal: FloatArray) -> None:
+    """The path in red, the start as a green disc and the goal as a red star."""
+    if len(path):
+        p = space.position(path)
+        ax.plot(p[:, 0], p[:, 1], "-", color="tab:red", lw=2)
+    s, g = space.position(start[None])[0], space.position(goal[None])[0]
+    ax.plot(s[0], s[1], "o", color="tab:green", ms=9, mec="k", label="start")
+    ax.plot(g[0], g[1], "*", color="tab:red", ms=13, mec="k", label="goal")
+
+
+def plot_plan(
+    path_png: str | os.PathLike,
+    world: World,
+    space: StateSpace,
+    nodes: FloatArray,
+    edges: np.ndarray,
+    path: FloatArray,
+    start: FloatArray,
+    goal: FloatArray,
+    title: str = "",
+) -> None:
+    """Write a PNG of the world, the roadmap, the path, start and goal."""
+    fig, ax = plt.subplots(figsize=(7, 7))
+    draw_world(ax, world)
+    note = draw_roadmap(ax, space, nodes, np.asarray(edges, dtype=np.intp).reshape(-1, 2))
+    draw_path(ax, space, np.asarray(path), np.asarray(start), np.asarray(goal))
+    if world.dim == 3:
+        note += " (x-y projection)"
+    ax.set_title(title + note, fontsize=10)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path_png, dpi=120)
+    plt.close(fig)
