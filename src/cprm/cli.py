@@ -66,6 +66,9 @@ def run_plan(
     plot_out: str | None,
 ) -> PlanResult:
     """Plan once and write the requested outputs (shared by ``plan`` and ``demo``)."""
+    for out in (json_out, plot_out):
+        if out and not Path(out).parent.is_dir():
+            raise CprmInputError(f"{out}: directory {Path(out).parent} does not exist")
     s, g = _endpoints(world, start, goal, source)
     checker = CollisionChecker.point_robot(world, collision)
     result = PLANNERS[planner_name](checker, config).plan(s, g)
@@ -117,6 +120,8 @@ def with_planner_options(f: Any) -> Any:
 def _configs(n: int, seed: int, connection: str, gamma: float, query_connection: str, resolution: float) -> tuple[PRMConfig, CollisionConfig]:
     if not math.isfinite(gamma):
         raise CprmInputError(f"--gamma must be finite, got {gamma}")
+    if seed < 0:
+        raise CprmInputError(f"--seed must be a non-negative integer, got {seed}")
     rcfg = RoadmapConfig(connection=connection, gamma_multiplier=gamma)  # type: ignore[arg-type]
     return PRMConfig(n=n, seed=seed, roadmap=rcfg, query_connection=query_connection), CollisionConfig(resolution=resolution)  # type: ignore[arg-type]
 
@@ -196,7 +201,11 @@ def main(argv: list[str] | None = None) -> None:
         click.echo("cprm: aborted", err=True)
         sys.exit(130)
     except click.ClickException as exc:
-        click.echo(f"cprm: error: {exc.format_message()}", err=True)
+        if isinstance(exc, getattr(click.exceptions, "NoArgsIsHelpError", ())):
+            click.echo(exc.format_message(), err=True)  # bare `cprm` / `cprm world`: the help text
+        else:
+            # Some click messages (e.g. a missing Choice option) span lines; keep one.
+            click.echo(f"cprm: error: {' '.join(exc.format_message().split())}", err=True)
         sys.exit(exc.exit_code)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)

@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from cprm.arrays import unique_ints
 from cprm.errors import CprmInputError
 from cprm.robots import RigidBody, robot_for
-from cprm.spaces import BoxSpace, FloatArray, StateSpace
+from cprm.spaces import BoxSpace, FloatArray, StateSpace, format_state
 from cprm.worlds.base import World
 
 BoolArray = NDArray[np.bool_]
@@ -48,12 +48,20 @@ class CollisionConfig:
     resolution: float = 0.005
     #: Interleaved rounds of the raked bisection (a power of two).
     rake: int = 8
+    #: ``"conservative"``: every checked state needs a clearance of ``sweep_margin``
+    #: (half a step times the body's Lipschitz bound), so the balls around consecutive
+    #: checked states cover the whole motion and a valid motion is collision-free along
+    #: its entire length. ``"discrete"``: bare states, as OMPL's
+    #: ``DiscreteMotionValidator`` (may clip obstacle corners thinner than a step).
+    sweep: str = "conservative"
 
     def __post_init__(self) -> None:
         if not (self.resolution > 0 and math.isfinite(self.resolution)):
             raise CprmInputError(f"collision resolution must be a positive number, got {self.resolution}")
         if self.rake < 1 or self.rake & (self.rake - 1):
             raise CprmInputError(f"collision rake must be a power of two, got {self.rake}")
+        if self.sweep not in ("conservative", "discrete"):
+            raise CprmInputError(f"collision sweep must be 'conservative' or 'discrete', got {self.sweep!r}")
 
 
 @dataclass
@@ -97,6 +105,13 @@ class CollisionChecker:
                 f"the {self.space.name} space is {self.space.workspace_dim}D but the world is {self.world.dim}D"
             )
         self._groups = self.robot.radius_groups()
+        #: Clearance every valid state must have (0 for discrete checking): checked
+        #: states along a motion are at most ``resolution`` apart, so every point of it
+        #: lies within half of that, times the body's Lipschitz bound, of one of them.
+        self.sweep_margin = 0.0
+        if self.config.sweep == "conservative":
+            lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
+            self.sweep_margin = 0.5 * self.config.resolution * lipschitz
         self._level_of_phase = rake_levels(self.config.rake)
         self._round_cache: dict[int, list[NDArray[np.intp]]] = {}
 
@@ -106,24 +121,37 @@ class CollisionChecker:
         return cls(world, BoxSpace(world.bounds), None, config or CollisionConfig())
 
     # -- states --------------------------------------------------------------------
-    def _valid(self, states: FloatArray) -> BoolArray:
-        """Validity without touching the counters."""
+    def _valid(self, states: FloatArray, margin: float | None = None) -> BoolArray:
+        """Validity with every ball grown by ``margin`` (default: the sweep margin), uncounted."""
+        margin = self.sweep_margin if margin is None else margin
         if self.robot.is_point:
-            return ~self.world.points_collide(self.space.position(states))
+            return ~self.world.spheres_collide(self.space.position(states), margin)
         centers = self.robot.world_centers(self.space, states)
         hit = np.zeros(states.shape[0], dtype=bool)
         for radius, idx in self._groups:
             sub = centers[:, idx, :]
-            hit |= self.world.spheres_collide(sub.reshape(-1, sub.shape[-1]), radius).reshape(sub.shape[:2]).any(axis=1)
+            grown = radius + margin
+            hit |= self.world.spheres_collide(sub.reshape(-1, sub.shape[-1]), grown).reshape(sub.shape[:2]).any(axis=1)
         return ~hit
 
     def check_states(self, states: ArrayLike) -> BoolArray:
-        """``True`` where a state is collision-free and inside the bounds."""
+        """``True`` where a state is collision-free, inside the bounds, and (for
+        conservative sweeps) at least ``sweep_margin`` from every obstacle."""
         x = np.asarray(states, dtype=np.float64)
         if x.ndim != 2 or x.shape[1] != self.space.dim:
             raise CprmInputError(f"states must be an array [N, {self.space.dim}], got shape {x.shape}")
         self.stats.states_checked += x.shape[0]
         return self._valid(x)
+
+    def describe_invalid(self, state: FloatArray, what: str) -> str:
+        """Why a single state is invalid, for error messages."""
+        where = format_state(state)
+        if self.sweep_margin > 0 and self._valid(state[None], 0.0)[0]:
+            return (
+                f"{what} {where} is closer than {self.sweep_margin:.4g} (half the motion-check resolution) "
+                f"to an obstacle; move it or use a finer resolution"
+            )
+        return f"{what} {where} is in collision"
 
     # -- motions -------------------------------------------------------------------
     def _rounds(self, width: int) -> list[NDArray[np.intp]]:

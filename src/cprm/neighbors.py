@@ -78,9 +78,10 @@ class NeighborIndex:
         # embedding holds every true k-nearest neighbour. Each state has two copies, so
         # 2k + 2 candidates hold at least k other states.
         _, idx = self._tree.query(self._emb.points[:n], k=min(2 * k + 2, len(self._emb.points)))
-        cand = self._emb.owner[idx]
+        cand = np.sort(self._emb.owner[idx], axis=1)
         d = self.space.distance(self.states[:, None, :], self.states[cand])
         d[cand == np.arange(n)[:, None]] = np.inf
+        d[:, 1:][cand[:, 1:] == cand[:, :-1]] = np.inf  # count each state once
         d.sort(axis=1)
         lists = self._tree.query_ball_point(self._emb.points[:n], d[:, k - 1] * (1 + 1e-12))
         counts = np.fromiter((len(x) for x in lists), dtype=np.intp, count=n)

@@ -43,7 +43,7 @@ from cprm.arrays import pair_keys, unique_pairs
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
 from cprm.neighbors import NeighborIndex
-from cprm.spaces import FloatArray, format_state
+from cprm.spaces import FloatArray
 
 IntArray = NDArray[np.intp]
 #: Edge weights are floored at this, because csgraph drops explicit zeros.
@@ -232,7 +232,7 @@ class Roadmap:
         g = self.space.validate(goal, "goal")[0]
         for name, x in (("start", s), ("goal", g)):
             if not self.checker.check_states(x[None])[0]:
-                raise CprmInputError(f"{name} {format_state(x)} is in collision")
+                raise CprmInputError(self.checker.describe_invalid(x, name))
         if connect not in ("radius", "global"):
             raise CprmInputError(f"query connect must be 'radius' or 'global', got {connect!r}")
         if connect == "radius" and radius is None:

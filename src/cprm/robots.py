@@ -51,6 +51,11 @@ class RigidBody:
     def is_point(self) -> bool:
         return self.centers.shape[0] == 1 and not np.any(self.centers) and self.radii[0] == 0.0
 
+    @property
+    def bounding_radius(self) -> float:
+        """Distance from the body origin to the farthest ball centre (the lever arm of rotations)."""
+        return float(np.linalg.norm(self.centers, axis=1).max())
+
     def world_centers(self, space: StateSpace, states: FloatArray) -> FloatArray:
         """Ball centres in the world for each state, ``float[N, S, d]``."""
         pos = space.position(states)

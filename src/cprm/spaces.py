@@ -102,6 +102,18 @@ class StateSpace(ABC):
     def normalize(self, x: FloatArray) -> FloatArray:
         """Canonical form of states (wrapped angles, unit quaternions)."""
 
+    def workspace_lipschitz(self, lever_arm: float) -> float:
+        """Bound on how far a body point ``lever_arm`` from the origin moves per unit of metric.
+
+        Translation moves it one-for-one and a rotation by ``a`` radians moves it at
+        most ``lever_arm * a``; with ``d^2 = |dp|^2 + (w a)^2`` Cauchy-Schwarz gives
+        ``|dp| + lever_arm * a <= sqrt(1 + (lever_arm / w)^2) * d``.
+        """
+        weight = getattr(self, "rotation_weight", None)
+        if weight is None:
+            return 1.0
+        return math.sqrt(1.0 + (lever_arm / weight) ** 2)
+
     def position(self, x: FloatArray) -> FloatArray:
         """The translational part of states, ``float[N, d_work]``."""
         return x[..., : self.workspace_dim]

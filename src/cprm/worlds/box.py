@@ -79,19 +79,27 @@ class BoxWorld(World):
 
     # -- exact tests ---------------------------------------------------------------
     def _exact_collide(self, centers: FloatArray, radius: float) -> BoolArray:
-        """Exact ball-versus-boxes test, one vectorized pass per box."""
+        """Exact ball-versus-boxes test, one vectorized pass per box.
+
+        A ball hits a box iff its centre lies in the box grown by ``radius`` (cheap,
+        per-axis comparisons) and, near a grown corner, within ``radius`` of the box
+        itself (the distance is computed only for those few candidates).
+        """
         hit = np.zeros(centers.shape[0], dtype=bool)
-        r2 = radius * radius
+        cols = [centers[:, k] for k in range(self.dim)]
         for lo, hi in zip(self.mins, self.maxs):
-            if radius <= 0.0:
-                inside = np.ones(centers.shape[0], dtype=bool)
-                for k in range(self.dim):
-                    c = centers[:, k]
-                    inside &= (c >= lo[k]) & (c <= hi[k])
-                hit |= inside
-            else:
-                gap = np.maximum(np.maximum(lo - centers, centers - hi), 0.0)
-                hit |= np.einsum("ij,ij->i", gap, gap) <= r2
+            inside = (cols[0] >= lo[0] - radius) & (cols[0] <= hi[0] + radius)
+            for k in range(1, self.dim):
+                inside &= (cols[k] >= lo[k] - radius) & (cols[k] <= hi[k] + radius)
+            if radius > 0.0:
+                cand = np.flatnonzero(inside & ~hit)
+                if cand.size:
+                    c = centers[cand]
+                    gap = np.maximum(np.maximum(lo - c, c - hi), 0.0)
+                    inside[cand] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
+                    hit[cand] |= inside[cand]
+                continue
+            hit |= inside
         return hit
 
     def _accel_grid(self, radius: float) -> tuple[np.ndarray, FloatArray]:

@@ -72,6 +72,8 @@ def load_box_world(path: str | os.PathLike) -> BoxWorld:
         text = path.read_text()
     except OSError as exc:
         raise CprmInputError(f"{path}: cannot read world file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise CprmInputError(f"{path}: not valid JSON (not UTF-8 text)") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -82,7 +84,10 @@ def load_box_world(path: str | os.PathLike) -> BoxWorld:
 def _vector(value: Any, where: str, length: int | None = None) -> np.ndarray:
     if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
         raise CprmInputError(f"{where} must be a list of numbers, got {json.dumps(value)[:60]}")
-    arr = np.asarray(value, dtype=np.float64)
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except OverflowError:
+        raise CprmInputError(f"{where} contains a number too large for a float") from None
     if length is not None and arr.shape != (length,):
         raise CprmInputError(f"{where} must have {length} numbers, got {arr.size}")
     if not np.all(np.isfinite(arr)):
@@ -98,7 +103,7 @@ def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
     if fmt != FORMAT:
         raise CprmInputError(f"{source}: field 'format' must be {FORMAT!r}, got {fmt!r}")
     version = data.get("version")
-    if version != VERSION:
+    if type(version) is not int or version != VERSION:
         raise CprmInputError(f"{source}: field 'version' is {version!r}; this cprm reads version {VERSION}")
     extra = sorted(set(data) - _KEYS)
     if extra:
@@ -145,9 +150,7 @@ def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
     for k, q in enumerate(queries_raw):
         if not isinstance(q, dict) or set(q) != {"start", "goal"}:
             raise CprmInputError(f"{source}: field 'queries[{k}]' must have exactly the keys 'start' and 'goal'")
-        start = _vector(q["start"], f"{source}: field 'queries[{k}].start'")
-        goal = _vector(q["goal"], f"{source}: field 'queries[{k}].goal'")
-        if start.shape != goal.shape:
-            raise CprmInputError(f"{source}: field 'queries[{k}]' start and goal differ in dimension")
+        start = _vector(q["start"], f"{source}: field 'queries[{k}].start'", d)
+        goal = _vector(q["goal"], f"{source}: field 'queries[{k}].goal'", d)
         queries.append(Query(start, goal))
     return BoxWorld(bounds, mins, maxs, family=family, seed=seed, params=params, exact=exact_arr, queries=queries)

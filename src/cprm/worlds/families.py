@@ -59,12 +59,18 @@ class NarrowParams:
         for name in ("gap", "thickness", "min_spacing", "margin"):
             if not getattr(self, name) > 0:
                 raise CprmInputError(f"param {name} must be positive, got {getattr(self, name)}")
+        if not self.gap_margin >= 0:
+            raise CprmInputError(f"param gap_margin must be non-negative, got {self.gap_margin}")
         if self.gap + 2 * self.gap_margin >= 1:
             raise CprmInputError(f"param gap={self.gap} with gap_margin={self.gap_margin} leaves no room for walls")
         if self.thickness >= self.min_spacing:
             raise CprmInputError(f"param thickness={self.thickness} must be below min_spacing={self.min_spacing}")
-        if self.margin <= self.thickness / 2 or self.margin >= 0.5:
-            raise CprmInputError(f"param margin={self.margin} must lie between thickness/2 and 0.5")
+        # The default start sits at x = margin / 2; it clears the first wall's face
+        # (at x >= margin - thickness / 2) only when margin > thickness.
+        if self.margin <= self.thickness or self.margin >= 0.5:
+            raise CprmInputError(
+                f"param margin={self.margin} must lie between thickness={self.thickness} and 0.5"
+            )
         band = 1 - 2 * self.margin
         need = (max(self.walls, 1) if self.walls else self.max_walls) - 1
         if need * self.min_spacing > band:
@@ -159,6 +165,8 @@ def make_params(family: str, overrides: dict[str, Any] | None = None) -> Any:
         if key not in fields:
             raise CprmInputError(f"unknown param {key!r} for family {family}; known: {', '.join(fields)}")
         kind = type(getattr(params, key))
+        if isinstance(value, bool) or (kind is int and isinstance(value, float) and not value.is_integer()):
+            raise CprmInputError(f"param {key}={value!r} is not a valid {kind.__name__}")
         try:
             if kind is int and isinstance(value, str):
                 cast = int(value)

@@ -26,10 +26,10 @@ from cprm.worlds.base import BoolArray, FloatArray, World
 class GridWorld(World):
     """A world given by an occupancy grid.
 
-    Balls are checked against the distance field: a ball of radius ``r`` centred in a
-    cell with field value ``D`` collides when ``D - resolution * sqrt(d) < r``. That
-    bound is conservative (it never misses a collision) and is exact for points
-    (``r = 0`` looks up the cell itself).
+    Points look up their cell. Balls no wider than a cell are tested exactly against
+    the blocking cells around them. Wider balls use the distance field: a ball of
+    radius ``r`` centred in a cell with field value ``D`` collides when
+    ``D - resolution * sqrt(d) < r``, which is conservative (it never misses one).
     """
 
     def __init__(
@@ -93,14 +93,37 @@ class GridWorld(World):
 
     def spheres_collide(self, centers: FloatArray, radius: float) -> BoolArray:
         centers = np.asarray(centers, dtype=np.float64)
-        idx, inside = self.cell_index(centers)
-        key = tuple(idx[..., k] for k in range(self.dim))
+        flat = centers.reshape(-1, self.dim)
+        idx, inside = self.cell_index(flat)
         if radius <= 0.0:
-            hit = self.blocked[key]
+            hit = self.blocked[tuple(idx.T)]
+        elif radius <= self.resolution:
+            hit = self._balls_hit_neighbours(flat, idx, radius)
         else:
             slack = self.resolution * math.sqrt(self.dim)
-            hit = self.distance_field[key] - slack < radius
-        return hit | ~inside | self.out_of_bounds(centers, radius)
+            hit = self.distance_field[tuple(idx.T)] - slack < radius
+        hit |= ~inside | self.out_of_bounds(flat, radius)
+        return hit.reshape(centers.shape[:-1])
+
+    def _balls_hit_neighbours(self, points: FloatArray, idx: NDArray[np.intp], radius: float) -> BoolArray:
+        """Exact test for balls no wider than a cell: only the 3^d cells around matter."""
+        hit = self.blocked[tuple(idx.T)].copy()
+        shape = np.array(self.shape)
+        for offset in np.ndindex(*(3,) * self.dim):
+            step = np.array(offset) - 1
+            if not step.any():
+                continue
+            cell = idx + step
+            valid = np.all((cell >= 0) & (cell < shape), axis=1)
+            cell = np.clip(cell, 0, shape - 1)
+            cand = np.flatnonzero(valid & self.blocked[tuple(cell.T)] & ~hit)
+            if cand.size == 0:
+                continue
+            lo = self.origin + self.resolution * cell[cand]
+            p = points[cand]
+            gap = np.maximum(np.maximum(lo - p, p - (lo + self.resolution)), 0.0)
+            hit[cand] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
+        return hit
 
     def free_volume_fraction_hint(self) -> float:
         return float(1.0 - self.blocked.mean())

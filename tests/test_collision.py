@@ -1,0 +1,204 @@
+"""Batched collision checking against brute-force references."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cprm.collision import CollisionChecker, CollisionConfig, rake_levels
+from cprm.errors import CprmInputError
+from cprm.robots import RigidBody
+from cprm.spaces import BoxSpace, SE2Space, SE3Space
+from cprm.worlds import BoxWorld, GridWorld, generate_world
+
+
+def random_box_world(seed: int, d: int, n_boxes: int) -> BoxWorld:
+    rng = np.random.default_rng(seed)
+    lo = rng.random((n_boxes, d)) * 0.9
+    size = rng.random((n_boxes, d)) * 0.25
+    return BoxWorld(np.array([[0.0, 1.0]] * d), lo, np.minimum(lo + size, 1.0))
+
+
+def brute_force_ball_hits(world: BoxWorld, centers: np.ndarray, radius: float) -> np.ndarray:
+    """One ball, one box at a time, straight from the definition."""
+    hits = np.zeros(len(centers), dtype=bool)
+    for n, c in enumerate(centers):
+        if np.any(c - radius < world.bounds[:, 0]) or np.any(c + radius > world.bounds[:, 1]):
+            hits[n] = True
+            continue
+        for lo, hi in zip(world.mins, world.maxs):
+            if math.dist(c, np.clip(c, lo, hi)) <= radius:
+                hits[n] = True
+                break
+    return hits
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**31),
+    d=st.sampled_from([2, 3]),
+    n_boxes=st.integers(0, 40),
+    radius=st.sampled_from([0.0, 0.01, 0.05]),
+    direct=st.booleans(),
+)
+def test_ball_queries_match_brute_force(seed: int, d: int, n_boxes: int, radius: float, direct: bool) -> None:
+    world = random_box_world(seed, d, n_boxes)
+    world.direct_test_max_boxes = 10**6 if direct else 0  # both code paths
+    pts = np.random.default_rng(seed + 1).random((400, d))
+    np.testing.assert_array_equal(world.spheres_collide(pts, radius), brute_force_ball_hits(world, pts, radius))
+
+
+def test_points_on_box_faces_collide() -> None:
+    world = BoxWorld(np.array([[0.0, 1], [0, 1]]), [[0.25, 0.25]], [[0.5, 0.5]])
+    for direct in (True, False):
+        world.direct_test_max_boxes = 10**6 if direct else 0
+        world._accel.clear()
+        faces = np.array([[0.25, 0.3], [0.5, 0.5], [0.3, 0.25], [0.2499999999, 0.3], [0.5000000001, 0.3]])
+        np.testing.assert_array_equal(world.points_collide(faces), [True, True, True, False, False])
+
+
+def test_check_states_counts_and_shape_errors() -> None:
+    world = generate_world("narrow2d", 1)
+    x = BoxSpace.unit(2).sample_uniform(300, np.random.default_rng(0))
+    checker = CollisionChecker.point_robot(world)
+    assert checker.sweep_margin == pytest.approx(0.5 * checker.config.resolution)
+    np.testing.assert_array_equal(checker.check_states(x), ~brute_force_ball_hits(world, x, checker.sweep_margin))
+    assert checker.stats.states_checked == 300
+    discrete = CollisionChecker.point_robot(world, CollisionConfig(sweep="discrete"))
+    assert discrete.sweep_margin == 0.0
+    np.testing.assert_array_equal(discrete.check_states(x), ~brute_force_ball_hits(world, x, 0.0))
+    with pytest.raises(CprmInputError, match="states must be an array"):
+        checker.check_states(np.zeros((3, 3)))
+
+
+def dense_reference(checker: CollisionChecker, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Every interior state at the checker's documented discretisation, and both endpoints."""
+    space, world = checker.space, checker.world
+    out = np.zeros(len(a), dtype=bool)
+    for m in range(len(a)):
+        n = max(math.ceil(space.distance(a[m], b[m]) / checker.config.resolution), 1)
+        t = np.arange(n + 1) / n
+        pts = space.interpolate(np.repeat(a[m : m + 1], n + 1, 0), np.repeat(b[m : m + 1], n + 1, 0), t)
+        out[m] = not brute_force_ball_hits(world, space.position(pts), checker.sweep_margin).any()
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**31),
+    d=st.sampled_from([2, 3]),
+    rake=st.sampled_from([1, 2, 8]),
+    sweep=st.sampled_from(["conservative", "discrete"]),
+)
+def test_check_motions_matches_dense_reference(seed: int, d: int, rake: int, sweep: str) -> None:
+    world = random_box_world(seed, d, 12)
+    checker = CollisionChecker.point_robot(world, CollisionConfig(resolution=0.01, rake=rake, sweep=sweep))
+    rng = np.random.default_rng(seed)
+    a = rng.random((150, d))
+    # Short, medium and long motions, so every bucket width is exercised.
+    b = np.clip(a + rng.normal(size=(150, d)) * rng.choice([0.01, 0.05, 0.4], size=(150, 1)), 0, 1)
+    np.testing.assert_array_equal(checker.check_motions(a, b), dense_reference(checker, a, b))
+
+
+def test_endpoints_are_checked_unless_vouched_for() -> None:
+    world = BoxWorld(np.array([[0.0, 1], [0, 1]]), [[0.4, 0.4]], [[0.6, 0.6]])
+    checker = CollisionChecker.point_robot(world)
+    a = np.array([[0.1, 0.1]])
+    inside = np.array([[0.5, 0.5]])
+    assert not checker.check_motions(a, inside)[0]
+    free = np.array([[0.1, 0.9]])
+    assert checker.check_motions(a, free)[0]
+    assert not checker.check_motions(np.array([[0.1, 0.5]]), np.array([[0.9, 0.5]]))[0]
+    assert checker.stats.motions_checked == 3
+    assert checker.stats.motions_invalid == 2
+
+
+def test_motion_through_thin_wall_is_caught_at_resolution() -> None:
+    # A wall thinner than the rake spacing but thicker than the resolution.
+    world = BoxWorld(np.array([[0.0, 1], [0, 1]]), [[0.5, 0.0]], [[0.507, 1.0]])
+    checker = CollisionChecker.point_robot(world, CollisionConfig(resolution=0.005, rake=8))
+    a, b = np.array([[0.05, 0.5]]), np.array([[0.95, 0.5]])
+    assert not checker.check_motions(a, b)[0]
+
+
+def test_rake_levels_bisect() -> None:
+    np.testing.assert_array_equal(rake_levels(8), [0, 3, 2, 3, 1, 3, 2, 3])
+    np.testing.assert_array_equal(rake_levels(1), [0])
+
+
+@given(width=st.integers(2, 300), rake=st.sampled_from([1, 2, 4, 8, 16]))
+def test_rounds_cover_each_slot_once(width: int, rake: int) -> None:
+    checker = CollisionChecker.point_robot(generate_world("narrow2d", 0), CollisionConfig(rake=rake))
+    slots = np.concatenate(checker._rounds(width))
+    np.testing.assert_array_equal(np.sort(slots), np.arange(1, width))
+    assert width // 2 in checker._rounds(width)[0]  # the midpoint goes first
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), radius=st.sampled_from([0.0, 0.02, 0.05, 0.1]))
+def test_grid_ball_queries_are_exact_for_small_balls_and_never_miss(seed: int, radius: float) -> None:
+    rng = np.random.default_rng(seed)
+    cells = np.where(rng.random((12, 9)) < 0.15, 100, 0)
+    grid = GridWorld(cells, 0.05, origin=[0.2, -0.1])
+    pts = grid.origin + rng.random((500, 2)) * (grid.bounds[:, 1] - grid.bounds[:, 0])
+    # Reference: distance from each point to every blocking cell's square.
+    lo = grid.origin + 0.05 * np.argwhere(grid.blocked)
+    gap = np.maximum(np.maximum(lo[None] - pts[:, None], pts[:, None] - (lo[None] + 0.05)), 0.0)
+    dist = np.sqrt((gap**2).sum(-1)).min(axis=1) if len(lo) else np.full(500, np.inf)
+    out = np.any((pts - radius < grid.bounds[:, 0]) | (pts + radius > grid.bounds[:, 1]), axis=1)
+    truth = (dist <= radius) | out
+    got = grid.spheres_collide(pts, radius)
+    if radius <= grid.resolution:
+        np.testing.assert_array_equal(got, truth)
+    else:
+        assert np.all(got[truth])  # conservative: never misses a collision
+
+
+def l_shape() -> RigidBody:
+    arm = np.linspace(0.0, 0.06, 4)
+    centers = np.vstack([np.column_stack([arm, np.zeros(4)]), np.column_stack([np.zeros(3), arm[1:]])])
+    return RigidBody(centers, np.full(len(centers), 0.01), "L")
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_rigid_se2_body_matches_per_disc_reference(seed: int) -> None:
+    world = random_box_world(seed, 2, 8)
+    space = SE2Space(rotation_weight=0.06)
+    body = l_shape()
+    checker = CollisionChecker(world, space, body, CollisionConfig(sweep="discrete"))
+    x = space.sample_uniform(200, np.random.default_rng(seed))
+    expected = np.ones(200, dtype=bool)
+    for n, (px, py, th) in enumerate(x):
+        rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+        centers = np.array([px, py]) + body.centers @ rot.T
+        expected[n] = not brute_force_ball_hits(world, centers, 0.01).any()
+    np.testing.assert_array_equal(checker.check_states(x), expected)
+
+
+def test_se3_body_rotates_with_quaternion() -> None:
+    world = BoxWorld(np.array([[0.0, 1]] * 3), [[0.6, 0.0, 0.0]], [[0.7, 1.0, 1.0]])
+    rod = RigidBody(np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0]]), np.zeros(3), "rod")
+    checker = CollisionChecker(world, SE3Space(), rod, CollisionConfig(sweep="discrete"))
+    half = math.pi / 4
+    along_x = [0.45, 0.5, 0.5, 1.0, 0, 0, 0]  # reaches x = 0.65, inside the slab
+    along_y = [0.45, 0.5, 0.5, math.cos(half), 0, 0, math.sin(half)]  # turned to +y
+    np.testing.assert_array_equal(checker.check_states(np.array([along_x, along_y])), [False, True])
+
+
+def test_grid_world_point_and_ball_checks() -> None:
+    cells = np.zeros((20, 10), dtype=np.int8)
+    cells[10, :] = 100
+    cells[3, 3] = -1
+    grid = GridWorld(cells, 0.1, origin=[-1.0, 0.0])
+    checker = CollisionChecker.point_robot(grid, CollisionConfig(sweep="discrete"))
+    pts = np.array([[0.05, 0.5], [-0.65, 0.35], [-0.95, 0.05], [0.5, 0.5], [1.5, 0.5]])
+    np.testing.assert_array_equal(checker.check_states(pts), [False, False, True, True, False])
+    # A disc robot is kept at least its radius from blocking cells (conservatively).
+    disc = CollisionChecker(grid, BoxSpace(grid.bounds), RigidBody.ball(0.15, 2), CollisionConfig(sweep="discrete"))
+    assert not disc.check_states(np.array([[0.25, 0.5]]))[0]
+    assert disc.check_states(np.array([[0.65, 0.5]]))[0]
