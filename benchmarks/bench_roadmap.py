@@ -57,12 +57,14 @@ EXPONENT_TARGET = 1.25
 
 # ----------------------------------------------------------------------------- utils
 def best_of(fn: Callable[[], Any], k: int) -> tuple[float, Any]:
-    """Best wall time of ``k`` calls of ``fn`` and the result of the last call."""
+    """Best wall time of ``k`` calls of ``fn`` and the result of that fastest call."""
     best, out = math.inf, None
     for _ in range(k):
         t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
+        res = fn()
+        t = time.perf_counter() - t0
+        if t < best:
+            best, out = t, res
     return best, out
 
 
@@ -201,9 +203,9 @@ def section_build(args, results: dict) -> None:
             radius = prm.build_.radius
             margin = checker_margin(prm.checker)
             # Reference, end to end (its own sampling and radius) ...
-            t_ref_all, (ref_nodes, ref_radius, _) = best_of(lambda: ref_build(world, n, 0, res, margin), k)
+            t_ref_all, (ref_nodes, ref_radius, _) = best_of(lambda: ref_build(world, n, 0, res, margin), min(k, 3))
             # ... and its connect step alone on cprm's samples and radius (the edge-set check).
-            t_ref_conn, ref_pairs = best_of(lambda: ref_connect(world, rm.nodes, radius, res, margin), k)
+            t_ref_conn, ref_pairs = best_of(lambda: ref_connect(world, rm.nodes, radius, res, margin), min(k, 3))
             same_samples = ref_nodes.shape == rm.nodes.shape and np.array_equal(ref_nodes, rm.nodes)
             if same_samples:
                 assert math.isclose(ref_radius, radius, rel_tol=1e-12), (ref_radius, radius)
@@ -233,8 +235,10 @@ def section_build(args, results: dict) -> None:
          "ref s", "ref connect s", "ratio ref/cprm", "same samples", "edge sets", "target"],
         rows,
     ))
-    emit("   cprm s = best UniformPRM.build (sample + connect; the sample/connect columns are from the last run);")
-    emit("   ref s = numpy reference end to end; ref connect s = its connect alone on cprm's samples and radius;")
+    emit(f"   cprm s = best UniformPRM.build (sample + connect columns are that run's build_.timings); the reference")
+    emit(f"   is timed best of {min(k, 3)}.")
+    emit("   ref s = numpy reference end to end (own sampling and radius); ref connect s = its connect step alone on")
+    emit("   cprm's samples and radius, whose edge set is compared with cprm's;")
     emit("   margin = clearance every checked state needs (cprm's sweep_margin, used for samples and interior")
     emit("   motion states alike; 0 = plain points, as OMPL). The reference applies the same margin.")
     emit()

@@ -398,3 +398,17 @@ def test_bare_command_prints_help(capsys) -> None:
     code, out, err = run([], capsys)
     assert code == 2
     assert "Usage: cprm" in err and "plan" in err and "cprm: error" not in err
+
+
+def test_plot_with_unknown_extension(wall_world: Path, tmp_path: Path, capsys) -> None:
+    target = tmp_path / "plan.file"
+    code, _, err = run(["plan", "--world", wall_world, "--n", "10", "--plot", target], capsys)
+    assert_one_line_error(code, err, str(target), "'.file'", "png")
+    assert not target.exists()
+
+
+def test_plot_formats(wall_world: Path, tmp_path: Path, capsys) -> None:
+    for name, magic in (("p.PNG", PNG_SIGNATURE), ("p.svg", b"<?xml"), ("p.pdf", b"%PDF")):
+        code, _, err = run(["plan", "--world", wall_world, "--n", "50", "--plot", tmp_path / name], capsys)
+        assert code in (0, 1), err
+        assert (tmp_path / name).read_bytes().startswith(magic)

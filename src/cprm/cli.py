@@ -69,6 +69,12 @@ def run_plan(
     for out in (json_out, plot_out):
         if out and not Path(out).parent.is_dir():
             raise CprmInputError(f"{out}: directory {Path(out).parent} does not exist")
+    if plot_out and Path(plot_out).suffix:
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        kinds = FigureCanvasBase.get_supported_filetypes()
+        if Path(plot_out).suffix.lower().lstrip(".") not in kinds:
+            raise CprmInputError(f"{plot_out}: --plot cannot write {Path(plot_out).suffix!r}; use one of {', '.join(sorted(kinds))}")
     s, g = _endpoints(world, start, goal, source)
     checker = CollisionChecker.point_robot(world, collision)
     result = PLANNERS[planner_name](checker, config).plan(s, g)

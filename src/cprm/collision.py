@@ -162,13 +162,17 @@ class CollisionChecker:
             self._round_cache[width] = [slots[level == v] for v in np.unique(level)]
         return self._round_cache[width]
 
-    def segment_counts(self, a: FloatArray, b: FloatArray) -> NDArray[np.intp]:
-        """Number of equal segments each motion is split into."""
-        lengths = self.space.distance(a, b)
+    def segment_counts(self, lengths: FloatArray) -> NDArray[np.intp]:
+        """Number of equal segments motions of these lengths are split into."""
         return np.maximum(np.ceil(lengths / self.config.resolution).astype(np.intp), 1)
 
-    def check_motions(self, a: ArrayLike, b: ArrayLike, endpoints_valid: bool = False) -> BoolArray:
-        """``True`` where the straight motion ``a[i] -> b[i]`` is collision-free."""
+    def check_motions(
+        self, a: ArrayLike, b: ArrayLike, endpoints_valid: bool = False, lengths: FloatArray | None = None
+    ) -> BoolArray:
+        """``True`` where the straight motion ``a[i] -> b[i]`` is collision-free.
+
+        ``lengths`` may pass in ``space.distance(a, b)`` when the caller has it already.
+        """
         a = np.asarray(a, dtype=np.float64)
         b = np.asarray(b, dtype=np.float64)
         if a.shape != b.shape or a.ndim != 2 or a.shape[1] != self.space.dim:
@@ -179,23 +183,31 @@ class CollisionChecker:
             alive = np.ones(m, dtype=bool)
         else:
             alive = self.check_states(a) & self.check_states(b)
-        segments = self.segment_counts(a, b)
-        # Bucket motions by segment count (exactly up to 16, then by powers of two), so
-        # a bucket is one dense [motions, slots] array padded at most 2x; padded slots
-        # clamp to t = 1, the endpoint, which is valid.
-        width = np.where(segments <= 16, segments, 1 << np.ceil(np.log2(segments)).astype(np.intp))
-        for w in unique_ints(width[alive & (segments > 1)]):
-            idx = np.flatnonzero(alive & (width == w))
+        segments = self.segment_counts(self.space.distance(a, b) if lengths is None else lengths)
+        # Bucket motions by segment count: exactly up to 16 (all motions in a bucket then
+        # share one t per slot), then by powers of two, padded at most 2x, with padded
+        # slots clamped to t = 1, the endpoint, which is valid.
+        todo = np.flatnonzero(alive & (segments > 1))
+        width = segments[todo]
+        long = width > 16
+        width[long] = 1 << np.ceil(np.log2(width[long])).astype(np.intp)
+        order = np.argsort(width, kind="stable")
+        todo, width = todo[order], width[order]
+        cuts = np.flatnonzero(np.diff(width)) + 1
+        for idx, w in zip(np.split(todo, cuts), width[np.concatenate([[0], cuts])] if todo.size else []):
+            w = int(w)
             a_k, b_k = a.take(idx, axis=0), b.take(idx, axis=0)
-            inv = 1.0 / segments.take(idx)
-            for slots in self._rounds(int(w)):
-                t = np.minimum(slots[None, :] * inv[:, None], 1.0)
+            inv = None if w <= 16 else 1.0 / segments.take(idx)
+            for slots in self._rounds(w):
+                t = slots[None, :] / w if inv is None else np.minimum(slots[None, :] * inv[:, None], 1.0)
                 points = self.space.interpolate(a_k[:, None, :], b_k[:, None, :], t)
-                self.stats.motion_states_checked += t.size
-                ok = self._valid(points.reshape(-1, points.shape[-1])).reshape(t.shape).all(axis=1)
+                shape = (len(idx), len(slots))
+                self.stats.motion_states_checked += shape[0] * shape[1]
+                ok = self._valid(points.reshape(-1, points.shape[-1])).reshape(shape).all(axis=1)
                 if not ok.all():
                     alive[idx[~ok]] = False
-                    idx, a_k, b_k, inv = idx[ok], a_k[ok], b_k[ok], inv[ok]
+                    idx, a_k, b_k = idx[ok], a_k[ok], b_k[ok]
+                    inv = None if inv is None else inv[ok]
                     if idx.size == 0:
                         break
         self.stats.motions_invalid += int(m - alive.sum())

@@ -177,8 +177,9 @@ class Roadmap:
         if lo.size == 0:
             return 0
         a, b = self.nodes.take(lo, axis=0), self.nodes.take(hi, axis=0)
-        ok = self.checker.check_motions(a, b, endpoints_valid=True)
-        w = np.maximum(self.space.distance(a[ok], b[ok]), MIN_EDGE_WEIGHT)
+        lengths = self.space.distance(a, b)
+        ok = self.checker.check_motions(a, b, endpoints_valid=True, lengths=lengths)
+        w = np.maximum(lengths[ok], MIN_EDGE_WEIGHT)
         self._ei = np.concatenate([self._ei, lo[ok]])
         self._ej = np.concatenate([self._ej, hi[ok]])
         self._ew = np.concatenate([self._ew, w])
