@@ -182,6 +182,12 @@ def make_checker(world: BoxWorld, sweep: str | None = None) -> CollisionChecker:
     return CollisionChecker.point_robot(world, config)
 
 
+def segments(checker: CollisionChecker, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Segments a motion is split into, per the documented rule ``max(1, ceil(L / resolution))``."""
+    lengths = checker.space.distance(a, b)
+    return np.maximum(np.ceil(lengths / checker.config.resolution).astype(np.intp), 1)
+
+
 def checker_margin(checker: CollisionChecker) -> float:
     """Radius the checker grows interior motion states by (0 for plain point checks)."""
     return float(getattr(checker, "sweep_margin", 0.0))
@@ -286,7 +292,7 @@ def section_rate(args, results: dict) -> None:
                 return ok, ch.stats.motion_states_checked
 
             t, (ok, states) = best_of(run, k)
-            seg = ch.segment_counts(a, b)
+            seg = segments(ch, a, b)
             width = np.where(seg <= 16, seg, 1 << np.ceil(np.log2(seg)).astype(np.intp))
             interior = int((seg - 1).sum())
             useful = int((seg - 1)[ok].sum())
@@ -468,9 +474,10 @@ def section_ompl(args, results: dict) -> None:
     ))
     emit("   OMPL stops at its first exact solution (infinite cost threshold) or at the budget; its time is")
     emit("   ss.solve() wall time. cprm's time is plan() end to end (sample, connect, query, Dijkstra).")
-    emit("   Every planner uses cprm's default checker semantics (sweep: "
-         f"{mode_name(sweep_modes()[0])}); OMPL checks motions with its DiscreteMotionValidator")
-    emit("   at the same step. Solution paths are re-checked with cprm's check_motions at the same resolution.")
+    emit(f"   Every planner uses cprm's default state validity (sweep {sweep_modes()[0]}, margin "
+         f"{checker_margin(make_checker(worlds[0])):g}); OMPL checks motions")
+    emit("   with its DiscreteMotionValidator at the same step. Solution paths are re-checked with cprm's")
+    emit("   check_motions at the same resolution. k checks/s = validity callbacks per second of solve time.")
     emit()
 
 
@@ -509,13 +516,13 @@ def section_profile(args) -> None:
     phases.append(["gather endpoints", f"{t:.4f}"])
     t, _ = best_of(lambda: ch.check_motions(a, b, endpoints_valid=True), k)
     phases.append(["check_motions", f"{t:.4f}"])
-    t, _ = best_of(lambda: ch.segment_counts(a, b), k)
-    phases.append(["  of which segment_counts", f"{t:.4f}"])
+    t, _ = best_of(lambda: segments(ch, a, b), k)
+    phases.append(["  in it: segment counts (distance, ceil)", f"{t:.4f}"])
     pts = a + 0.5 * (b - a)
     reps = max(1, int(round(ch.stats.motion_states_checked / max(ch.stats.motions_checked, 1))))
     flat = np.repeat(pts, reps, axis=0)
     t, _ = best_of(lambda: ch._valid(flat), k)
-    phases.append([f"  _valid on {len(flat)} states (~the interior states)", f"{t:.4f}"])
+    phases.append([f"  in it: ~ _valid on {len(flat)} states (as many as it checks)", f"{t:.4f}"])
     t, _ = best_of(lambda: ch.space.distance(a, b), k)
     phases.append(["edge weights (distance)", f"{t:.4f}"])
     emit(table(f"cprm build phases, n = {args.n} (best of {k})", ["phase", "s"], phases))
@@ -575,7 +582,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.profile:
         section_profile(args)
     results["total_s"] = time.perf_counter() - t0
-    emit(f"total benchmark time {results['total_s']:.1f} s")
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
+    results["load_end"] = load
+    emit(f"total benchmark time {results['total_s']:.1f} s (load average at the end {load})")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=2)

@@ -1,4 +1,4 @@
 #!/usr/bin/env bash
-# The whole test suite.
-source "$(dirname "$0")/env.sh" "test"
+# The whole test suite (with the ray extra, whose executor the tests cover).
+source "$(dirname "$0")/env.sh" "test,ray"
 exec python -m pytest "$@"

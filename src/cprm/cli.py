@@ -54,6 +54,19 @@ def _endpoints(world: World, start: str | None, goal: str | None, source: str) -
     return queries[0].start, queries[0].goal
 
 
+def _check_output_path(out: str, figure: bool = True) -> None:
+    """Fail before any work if an output cannot be written: a missing folder, or a
+    figure format matplotlib does not know."""
+    if not Path(out).parent.is_dir():
+        raise CprmInputError(f"{out}: directory {Path(out).parent} does not exist")
+    if figure and Path(out).suffix:
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        kinds = FigureCanvasBase.get_supported_filetypes()
+        if Path(out).suffix.lower().lstrip(".") not in kinds:
+            raise CprmInputError(f"{out}: cannot write a figure as {Path(out).suffix!r}; use one of {', '.join(sorted(kinds))}")
+
+
 def run_plan(
     world: World,
     source: str,
@@ -66,15 +79,10 @@ def run_plan(
     plot_out: str | None,
 ) -> PlanResult:
     """Plan once and write the requested outputs (shared by ``plan`` and ``demo``)."""
-    for out in (json_out, plot_out):
-        if out and not Path(out).parent.is_dir():
-            raise CprmInputError(f"{out}: directory {Path(out).parent} does not exist")
-    if plot_out and Path(plot_out).suffix:
-        from matplotlib.backend_bases import FigureCanvasBase
-
-        kinds = FigureCanvasBase.get_supported_filetypes()
-        if Path(plot_out).suffix.lower().lstrip(".") not in kinds:
-            raise CprmInputError(f"{plot_out}: --plot cannot write {Path(plot_out).suffix!r}; use one of {', '.join(sorted(kinds))}")
+    if json_out:
+        _check_output_path(json_out, figure=False)
+    if plot_out:
+        _check_output_path(plot_out)
     s, g = _endpoints(world, start, goal, source)
     checker = CollisionChecker.point_robot(world, collision)
     result = PLANNERS[planner_name](checker, config).plan(s, g)
@@ -194,6 +202,78 @@ def demo(out_dir: str, family: str, world_seed: int, planner: str, n: int, seed:
     click.echo(f"world {world_file}; " + _summary(result))
     click.echo(f"wrote {out_dir}/result.json and {out_dir}/plan.png")
     sys.exit(0 if result.success else 1)
+
+
+@cli.command()
+@click.option("--family", type=click.Choice(sorted(FAMILIES)), default="narrow2d", show_default=True)
+@click.option("--param", "params", multiple=True, help="Family parameter key=value (repeatable).")
+@click.option("--worlds", type=int, default=1000, show_default=True)
+@click.option("--world-files", type=str, default=None, help="Label the .json box worlds in this folder instead.")
+@click.option("--n", "n", type=int, default=1000, show_default=True, help="Roadmap samples per world.")
+@click.option("--roots", type=int, default=None, help="Shortest-path roots m per world (default: n, exact).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--no-smoothing", is_flag=True, help="Plain betweenness, without the smoothing rule.")
+@click.option("--gamma", "gamma", type=float, default=1.1, show_default=True)
+@click.option("--resolution", type=float, default=CollisionConfig.resolution, show_default=True)
+@click.option("--shard-size", type=int, default=50, show_default=True, help="Worlds per shard.")
+@click.option("--grid-cells", type=int, default=None, help="Grid cells per axis (default 100 in 2D, 36 in 3D).")
+@click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)
+@click.option("--workers", type=int, default=None, help="Local processes or Ray CPUs (default: all cores).")
+@click.option("--ray-address", type=str, default=None, help="Connect to this Ray cluster instead of starting one.")
+@click.option("--out", required=True, type=click.Path(file_okay=False))
+def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | None, n: int, roots: int | None,
+          seed: int, no_smoothing: bool, gamma: float, resolution: float, shard_size: int, grid_cells: int | None,
+          executor: str, workers: int | None, ray_address: str | None, out: str) -> None:
+    """Build and label PRMs on many worlds into a sharded, resumable dataset."""
+    from cprm.dataset import LabelJob, run_label_job, world_files_job
+
+    fields: dict[str, Any] = dict(
+        n=n, roots=roots if roots is not None else n, seed=seed, smoothing=not no_smoothing,
+        gamma_multiplier=gamma, resolution=resolution, shard_size=shard_size, grid_cells=grid_cells,
+    )
+    if workers is not None and workers < 1:
+        raise CprmInputError(f"--workers must be >= 1, got {workers}")
+    if world_files is not None:
+        job = world_files_job(world_files, **fields)
+    else:
+        job = LabelJob(family=family, params=parse_param_strings(params), worlds=worlds, **fields)
+    report = run_label_job(job, out, executor=executor, workers=workers, ray_address=ray_address)
+    click.echo(
+        f"{out}: {report.shards_written} shards written, {report.shards_skipped} already done, "
+        f"{report.worlds_labelled} worlds labelled in {report.seconds:.1f} s"
+    )
+
+
+@cli.command("label-stats")
+@click.argument("data", type=str)
+def label_stats_cmd(data: str) -> None:
+    """Summarise a labelled dataset: worlds, samples, fraction critical, score quantiles."""
+    from cprm.dataset import label_stats
+
+    st = label_stats(data)
+    click.echo(f"dataset          {data}")
+    click.echo(f"worlds           {st.worlds}")
+    click.echo(f"samples          {st.samples}")
+    click.echo(f"critical (>0)    {st.critical_fraction:.4%}")
+    click.echo("quantile         " + "  ".join(f"{k:>9s}" for k in st.quantiles))
+    click.echo("all scores       " + "  ".join(f"{v:9.4g}" for v in st.quantiles.values()))
+    click.echo("critical scores  " + "  ".join(f"{v:9.4g}" for v in st.critical_quantiles.values()))
+
+
+@cli.command("plot-labels")
+@click.option("--data", required=True, type=str, help="Dataset folder.")
+@click.option("--world", "world_id", type=int, default=0, show_default=True)
+@click.option("--out", required=True, type=click.Path(dir_okay=False))
+def plot_labels_cmd(data: str, world_id: int, out: str) -> None:
+    """Draw a world's samples sized and coloured by log criticality."""
+    from cprm.dataset import load_labelled_world
+    from cprm.plots import plot_labels
+
+    _check_output_path(out)
+    lw = load_labelled_world(data, world_id)
+    crit = int((lw.scores > 0).sum())
+    plot_labels(out, lw.world, lw.states, lw.scores, f"{data}: world {world_id}, {crit} of {len(lw.scores)} critical")
+    click.echo(f"wrote {out}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -191,7 +191,8 @@ class CollisionChecker:
         width = segments[todo]
         long = width > 16
         width[long] = 1 << np.ceil(np.log2(width[long])).astype(np.intp)
-        order = np.argsort(width, kind="stable")
+        small = width.max(initial=0) < 2**15
+        order = np.argsort(width.astype(np.int16) if small else width, kind="stable")  # int16 sorts by radix
         todo, width = todo[order], width[order]
         cuts = np.flatnonzero(np.diff(width)) + 1
         for idx, w in zip(np.split(todo, cuts), width[np.concatenate([[0], cuts])] if todo.size else []):

@@ -84,3 +84,37 @@ def plot_plan(
     fig.tight_layout()
     fig.savefig(path_png, dpi=120)
     plt.close(fig)
+
+
+def plot_labels(
+    path_png: str | os.PathLike,
+    world: World,
+    states: FloatArray,
+    scores: np.ndarray,
+    title: str = "",
+) -> None:
+    """Samples sized and coloured by log criticality over the world (the paper's Fig. 3c).
+
+    Non-critical samples (score 0) are small grey dots, so the few critical ones stand out.
+    """
+    pos = np.asarray(states)[:, :2]
+    logc = np.log1p(np.asarray(scores, dtype=np.float64))
+    fig, ax = plt.subplots(figsize=(7, 7))
+    draw_world(ax, world)
+    zero = logc <= 0
+    ax.scatter(pos[zero, 0], pos[zero, 1], s=3, c="0.6", lw=0, label=f"score 0 ({zero.sum()})")
+    order = np.argsort(logc[~zero])
+    crit = pos[~zero][order]
+    vals = logc[~zero][order]
+    if len(vals):
+        size = 8 + 80 * vals / vals.max()
+        sc = ax.scatter(crit[:, 0], crit[:, 1], s=size, c=vals, cmap="plasma", lw=0.3, edgecolors="k",
+                        label=f"critical ({len(vals)})")
+        fig.colorbar(sc, ax=ax, fraction=0.046, pad=0.04, label="log(1 + criticality)")
+    if world.dim == 3:
+        title += " (x-y projection)"
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path_png, dpi=120)
+    plt.close(fig)
