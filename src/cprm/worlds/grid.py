@@ -68,6 +68,7 @@ class GridWorld(World):
             (self.cells < 0) & self.unknown_is_obstacle
         )
         self._distance: FloatArray | None = None
+        self._near: BoolArray | None = None
 
     @property
     def distance_field(self) -> FloatArray:
@@ -105,24 +106,39 @@ class GridWorld(World):
         hit |= ~inside | self.out_of_bounds(flat, radius)
         return hit.reshape(centers.shape[:-1])
 
+    @property
+    def near_blocked(self) -> BoolArray:
+        """Cells with a blocking cell among their 3^d neighbours (themselves included)."""
+        if self._near is None:
+            self._near = ndimage.binary_dilation(self.blocked, structure=np.ones((3,) * self.dim, dtype=bool))
+        return self._near
+
     def _balls_hit_neighbours(self, points: FloatArray, idx: NDArray[np.intp], radius: float) -> BoolArray:
-        """Exact test for balls no wider than a cell: only the 3^d cells around matter."""
-        hit = self.blocked[tuple(idx.T)].copy()
+        """Exact test for balls no wider than a cell: only the 3^d cells around matter,
+        and only cells next to a blocking one need more than a lookup."""
+        key = tuple(idx.T)
+        hit = self.blocked[key]
+        near = np.flatnonzero(self.near_blocked[key] & ~hit)
+        if near.size == 0:
+            return hit
+        pts, cells = points[near], idx[near]
         shape = np.array(self.shape)
+        found = np.zeros(near.size, dtype=bool)
         for offset in np.ndindex(*(3,) * self.dim):
             step = np.array(offset) - 1
             if not step.any():
                 continue
-            cell = idx + step
-            valid = np.all((cell >= 0) & (cell < shape), axis=1)
+            cell = cells + step
+            inside = np.all((cell >= 0) & (cell < shape), axis=1)
             cell = np.clip(cell, 0, shape - 1)
-            cand = np.flatnonzero(valid & self.blocked[tuple(cell.T)] & ~hit)
+            cand = np.flatnonzero(inside & self.blocked[tuple(cell.T)] & ~found)
             if cand.size == 0:
                 continue
             lo = self.origin + self.resolution * cell[cand]
-            p = points[cand]
+            p = pts[cand]
             gap = np.maximum(np.maximum(lo - p, p - (lo + self.resolution)), 0.0)
-            hit[cand] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
+            found[cand] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
+        hit[near] = found
         return hit
 
     def free_volume_fraction_hint(self) -> float:
