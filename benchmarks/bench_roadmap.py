@@ -374,7 +374,11 @@ def section_ompl(args, results: dict) -> None:
         space.setLongestValidSegmentFraction(res / space.getMaximumExtent())
         ss = og.SimpleSetup(space)
         calls = [0]
-        if validity == "cprm":
+        if validity == "cprm":  # cprm's scalar per-state path
+            def valid(s) -> bool:
+                calls[0] += 1
+                return checker.is_valid((s[0], s[1]))
+        else:  # cprm's batched API fed one state at a time (what a naive adapter does)
             buf = np.empty((1, 2))
 
             def valid(s) -> bool:
@@ -382,22 +386,6 @@ def section_ompl(args, results: dict) -> None:
                 buf[0, 0] = s[0]
                 buf[0, 1] = s[1]
                 return bool(checker.check_states(buf)[0])
-        else:  # the same test (clearance m from closed boxes and bounds) in plain Python
-            boxes = list(zip(world.mins.tolist(), world.maxs.tolist()))
-            m = checker_margin(checker)
-            m2, lo, hi = m * m, m, 1.0 - m
-
-            def valid(s) -> bool:
-                calls[0] += 1
-                x, y = s[0], s[1]
-                if not (lo <= x <= hi and lo <= y <= hi):
-                    return False
-                for (x0, y0), (x1, y1) in boxes:
-                    dx = max(x0 - x, x - x1, 0.0)
-                    dy = max(y0 - y, y - y1, 0.0)
-                    if dx * dx + dy * dy <= m2:
-                        return False
-                return True
 
         ss.setStateValidityChecker(valid)
         q = world.queries[0]
@@ -440,12 +428,12 @@ def section_ompl(args, results: dict) -> None:
 
     planners: list[tuple[str, Callable[[BoxWorld], dict]]] = []
     for budget in args.ompl_budgets:
-        planners.append((f"OMPL PRMstar, cprm validity, budget {budget:g} s",
+        planners.append((f"OMPL PRMstar, cprm is_valid, budget {budget:g} s",
                          lambda w, b=budget: solve_ompl(w, b, "cprm")))
     if args.ompl_control:
         b0 = min(args.ompl_budgets)
-        planners.append((f"OMPL PRMstar, plain-Python box test, budget {b0:g} s",
-                         lambda w, b=b0: solve_ompl(w, b, "python")))
+        planners.append((f"OMPL PRMstar, cprm check_states on 1 state, budget {b0:g} s",
+                         lambda w, b=b0: solve_ompl(w, b, "batch-of-one")))
     for n in args.cprm_n:
         planners.append((f"cprm UniformPRM n={n} (build + query)", lambda w, n=n: solve_cprm(w, n)))
 
@@ -539,7 +527,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", action="store_true", help="print a cProfile of one cprm build")
     ap.add_argument("--no-pin", action="store_true", help="do not pin the process to one CPU")
     ap.add_argument("--no-ompl-control", dest="ompl_control", action="store_false",
-                    help="skip the OMPL run with a plain-Python validity function")
+                    help="skip the OMPL run that feeds check_states one state at a time")
     ap.add_argument("--ompl-seed", type=int, default=1)
     args = ap.parse_args(argv)
 

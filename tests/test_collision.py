@@ -202,3 +202,16 @@ def test_grid_world_point_and_ball_checks() -> None:
     disc = CollisionChecker(grid, BoxSpace(grid.bounds), RigidBody.ball(0.15, 2), CollisionConfig(sweep="discrete"))
     assert not disc.check_states(np.array([[0.25, 0.5]]))[0]
     assert disc.check_states(np.array([[0.65, 0.5]]))[0]
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31), d=st.sampled_from([2, 3]), sweep=st.sampled_from(["conservative", "discrete"]))
+def test_scalar_is_valid_agrees_with_batched_check(seed: int, d: int, sweep: str) -> None:
+    world = random_box_world(seed, d, 15)
+    checker = CollisionChecker.point_robot(world, CollisionConfig(sweep=sweep))
+    x = np.random.default_rng(seed).random((300, d))
+    batched = checker.check_states(x)
+    assert [checker.is_valid(tuple(s)) for s in x.tolist()] == batched.tolist()
+    grid = world.rasterize(50)
+    grid_checker = CollisionChecker.point_robot(grid, CollisionConfig(sweep=sweep))
+    assert [grid_checker.is_valid(s) for s in x] == grid_checker.check_states(x).tolist()

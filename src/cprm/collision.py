@@ -143,6 +143,17 @@ class CollisionChecker:
         self.stats.states_checked += x.shape[0]
         return self._valid(x)
 
+    def is_valid(self, state: "tuple[float, ...] | list[float] | FloatArray") -> bool:
+        """One state, as fast as plain Python allows (for OMPL-style per-state callbacks).
+
+        Same answer as ``check_states``; prefer the batched call wherever states come in
+        batches.
+        """
+        self.stats.states_checked += 1
+        if self.robot.is_point:
+            return not self.world.ball_collides(tuple(state[: self.space.workspace_dim]), self.sweep_margin)
+        return bool(self._valid(np.asarray(state, dtype=np.float64).reshape(1, -1))[0])
+
     def describe_invalid(self, state: FloatArray, what: str) -> str:
         """Why a single state is invalid, for error messages."""
         where = format_state(state)

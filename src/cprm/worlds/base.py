@@ -30,6 +30,13 @@ class World(ABC):
     def spheres_collide(self, centers: FloatArray, radius: float) -> BoolArray:
         """``True`` where a ball of ``radius`` at ``centers[i]`` hits an obstacle or a bound."""
 
+    def ball_collides(self, center: tuple[float, ...], radius: float) -> bool:
+        """One ball, for per-state callers such as OMPL's validity callback.
+
+        Subclasses answer in plain Python, skipping numpy's per-call overhead.
+        """
+        return bool(self.spheres_collide(np.asarray([center], dtype=np.float64), radius)[0])
+
     def points_collide(self, points: FloatArray) -> BoolArray:
         """``True`` where a point is inside an obstacle or outside the bounds."""
         return self.spheres_collide(points, 0.0)

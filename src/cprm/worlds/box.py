@@ -72,6 +72,8 @@ class BoxWorld(World):
         if self.accel_cells is None:
             self.accel_cells = 512 if d == 2 else 96
         self._accel: dict[float, tuple[np.ndarray, FloatArray]] = {}
+        self._py_boxes: list[tuple[list[float], list[float]]] | None = None
+        self._py_bounds: list[list[float]] = []
 
     @property
     def n_boxes(self) -> int:
@@ -154,6 +156,23 @@ class BoxWorld(World):
         if mixed.size:
             hit[mixed] = self._exact_collide(flat[mixed], radius)
         return hit
+
+    def ball_collides(self, center: tuple[float, ...], radius: float) -> bool:
+        if self._py_boxes is None:
+            self._py_boxes = list(zip(self.mins.tolist(), self.maxs.tolist()))
+            self._py_bounds = self.bounds.tolist()
+        for c, (lo, hi) in zip(center, self._py_bounds):
+            if c - radius < lo or c + radius > hi:
+                return True
+        r2 = radius * radius
+        for lo, hi in self._py_boxes:
+            d2 = 0.0
+            for c, a, b in zip(center, lo, hi):
+                g = a - c if c < a else (c - b if c > b else 0.0)
+                d2 += g * g
+            if d2 <= r2:
+                return True
+        return False
 
     def free_volume_fraction_hint(self) -> float:
         """Exact free fraction for disjoint boxes (an upper bound on the blocked part otherwise)."""
