@@ -154,3 +154,17 @@ def test_roots_validation_and_determinism() -> None:
     b = betweenness(rm, CriticalityConfig(roots=100), np.random.default_rng(7))
     np.testing.assert_array_equal(a.scores, b.scores)
     np.testing.assert_array_equal(a.roots, b.roots)
+
+
+def test_cache_layouts_and_root_batches_give_identical_scores(monkeypatch: pytest.MonkeyPatch) -> None:
+    import cprm.criticality as crit
+
+    world = generate_world("narrow2d", 8, {"gap": 0.04})
+    rm = UniformPRM(CollisionChecker.point_robot(world), PRMConfig(n=600, seed=2)).build().roadmap_
+    reference = betweenness(rm, CriticalityConfig(smoothing=True))
+    assert (reference.scores > 0).any()
+    monkeypatch.setattr(crit, "DENSE_SHORTCUT_TABLE", 0)  # sorted-key cache
+    monkeypatch.setattr(crit, "BATCH_ENTRIES", 600 * 37)  # many Dijkstra batches share the cache
+    other = betweenness(rm, CriticalityConfig(smoothing=True))
+    np.testing.assert_array_equal(other.scores, reference.scores)
+    assert other.motions_checked == reference.motions_checked

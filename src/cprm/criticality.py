@@ -38,6 +38,8 @@ from cprm.roadmap import Roadmap
 
 #: Roots per Dijkstra batch are capped so ``roots x nodes`` stays near this many entries.
 BATCH_ENTRIES = 4_000_000
+#: Roadmaps with at most this many node pairs cache shortcut validity in a dense table.
+DENSE_SHORTCUT_TABLE = 16_000_000
 
 
 @dataclass
@@ -95,23 +97,41 @@ def choose_roots(n: int, roots: int | None, rng: np.random.Generator) -> NDArray
 
 
 class _ShortcutCache:
-    """Validity of (grandparent, grandchild) motions, each checked once per labelling."""
+    """Validity of (grandparent, grandchild) motions, each checked once per labelling.
+
+    Up to ``DENSE_SHORTCUT_TABLE`` node pairs the cache is a dense table indexed by pair
+    key (one byte per pair), which makes the million lookups per labelling nearly free;
+    beyond that it keeps sorted keys and searches them.
+    """
 
     def __init__(self, roadmap: Roadmap):
         self.roadmap = roadmap
+        n = roadmap.n_nodes
+        self.table = np.zeros(n * n, dtype=np.int8) if n * n <= DENSE_SHORTCUT_TABLE else None
         self.keys = np.zeros(0, dtype=np.int64)
         self.valid = np.zeros(0, dtype=bool)
+        self.checked = 0
+
+    def _check(self, fresh: NDArray[np.int64]) -> NDArray[np.bool_]:
+        n = self.roadmap.n_nodes
+        a = self.roadmap.nodes.take(fresh // n, axis=0)
+        b = self.roadmap.nodes.take(fresh % n, axis=0)
+        self.checked += fresh.size
+        return self.roadmap.checker.check_motions(a, b, endpoints_valid=True)
 
     def __call__(self, keys: NDArray[np.int64]) -> NDArray[np.bool_]:
-        n = self.roadmap.n_nodes
+        if self.table is not None:
+            unknown = keys[self.table[keys] == 0]
+            if unknown.size:
+                fresh = unique_ints(unknown)
+                self.table[fresh] = np.where(self._check(fresh), 1, 2)
+            return self.table[keys] == 1
         fresh = unique_ints(keys)
         if self.keys.size:
             pos = np.clip(np.searchsorted(self.keys, fresh), 0, self.keys.size - 1)
             fresh = fresh[self.keys[pos] != fresh]
         if fresh.size:
-            a = self.roadmap.nodes.take(fresh // n, axis=0)
-            b = self.roadmap.nodes.take(fresh % n, axis=0)
-            ok = self.roadmap.checker.check_motions(a, b, endpoints_valid=True)
+            ok = self._check(fresh)
             keys_all = np.concatenate([self.keys, fresh])
             order = np.argsort(keys_all, kind="stable")
             self.keys, self.valid = keys_all[order], np.concatenate([self.valid, ok])[order]
@@ -180,5 +200,5 @@ def betweenness(
     cache = _ShortcutCache(roadmap) if cfg.smoothing else None
     timings: dict[str, float] = {}
     scores = tree_betweenness(roadmap.graph, roots, cache, timings)
-    motions = int(cache.keys.size) if cache is not None else 0
+    motions = cache.checked if cache is not None else 0
     return CriticalityResult(scores, roots, cfg.smoothing, motions, timings)
