@@ -40,17 +40,16 @@ from __future__ import annotations
 
 import os
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_var] = "1"
+import harness  # noqa: F401  (first: one BLAS/OpenMP thread, before numpy loads)
+from harness import best_of, emit, loadavg, ok, pin_one_cpu, table
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import math  # noqa: E402
 import platform  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
-from typing import Any, Callable  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 from scipy.sparse import csgraph  # noqa: E402
@@ -75,47 +74,10 @@ DATASET_TARGET_S = 600.0
 
 
 # ----------------------------------------------------------------------------- utils
-def best_of(fn: Callable[[], Any], k: int) -> tuple[float, Any]:
-    """Best wall time of ``k`` calls of ``fn`` and the result of that fastest call."""
-    best, out = math.inf, None
-    for _ in range(k):
-        t0 = time.perf_counter()
-        res = fn()
-        t = time.perf_counter() - t0
-        if t < best:
-            best, out = t, res
-    return best, out
 
 
-def table(title: str, header: list[str], rows: list[list[Any]]) -> str:
-    """A plain-text table, right-aligned columns (as in bench_roadmap.py)."""
-    cells = [[str(h) for h in header]] + [[str(c) for c in r] for r in rows]
-    widths = [max(len(r[i]) for r in cells) for i in range(len(header))]
-    line = "  ".join("-" * w for w in widths)
-    out = [title, line, "  ".join(h.rjust(w) for h, w in zip(cells[0], widths)), line]
-    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells[1:]]
-    out.append(line)
-    return "\n".join(out)
 
 
-def emit(text: str = "") -> None:
-    print(text, flush=True)
-
-
-def pin_one_cpu() -> str:
-    if not hasattr(os, "sched_setaffinity"):
-        return "not pinned (no sched_setaffinity)"
-    cpus = sorted(os.sched_getaffinity(0))
-    os.sched_setaffinity(0, {cpus[-1]})
-    return f"pinned to CPU {cpus[-1]} (of {len(cpus)} available)"
-
-
-def loadavg() -> str:
-    return ", ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
-
-
-def ok(flag: bool) -> str:
-    return "ok" if flag else "MISS"
 
 
 # --------------------------------------------------------------------- the roadmaps
@@ -518,7 +480,7 @@ def section_dataset_serial(args, results: dict) -> None:
         f"worlds 0..{k - 1}, serial on one pinned core",
         cols, rows,
     ))
-    emit(f"   other = world generation, checker, root choice; label_world = the real call, timed separately.")
+    emit("   other = world generation, checker, root choice; label_world = the real call, timed separately.")
     emit(f"   mean motions checked {np.mean(motions):.0f}, mean fraction critical {np.mean(crit):.4f}.")
     emit(f"   => {job.n_worlds} worlds serially ~ {serial_est:.0f} s; ideal on {workers} workers ~ "
          f"{serial_est / workers:.0f} s (target {DATASET_TARGET_S:.0f} s).")

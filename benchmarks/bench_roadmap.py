@@ -30,8 +30,8 @@ from __future__ import annotations
 
 import os
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_var] = "1"
+import harness  # noqa: F401  (first: one BLAS/OpenMP thread, before numpy loads)
+from harness import best_of, emit, pin_one_cpu, table
 
 import argparse  # noqa: E402
 import json  # noqa: E402
@@ -56,44 +56,13 @@ EXPONENT_TARGET = 1.25
 
 
 # ----------------------------------------------------------------------------- utils
-def best_of(fn: Callable[[], Any], k: int) -> tuple[float, Any]:
-    """Best wall time of ``k`` calls of ``fn`` and the result of that fastest call."""
-    best, out = math.inf, None
-    for _ in range(k):
-        t0 = time.perf_counter()
-        res = fn()
-        t = time.perf_counter() - t0
-        if t < best:
-            best, out = t, res
-    return best, out
 
-
-def table(title: str, header: list[str], rows: list[list[Any]]) -> str:
-    """A plain-text table, right-aligned columns."""
-    cells = [[str(h) for h in header]] + [[str(c) for c in r] for r in rows]
-    widths = [max(len(r[i]) for r in cells) for i in range(len(header))]
-    line = "  ".join("-" * w for w in widths)
-    out = [title, line, "  ".join(h.rjust(w) for h, w in zip(cells[0], widths)), line]
-    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells[1:]]
-    out.append(line)
-    return "\n".join(out)
-
-
-def emit(text: str = "") -> None:
-    print(text, flush=True)
 
 
 def pair_key_set(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
     lo, hi = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
     return np.sort(lo * n + hi)
 
-
-def pin_one_cpu() -> str:
-    if not hasattr(os, "sched_setaffinity"):
-        return "not pinned (no sched_setaffinity)"
-    cpus = sorted(os.sched_getaffinity(0))
-    os.sched_setaffinity(0, {cpus[-1]})
-    return f"pinned to CPU {cpus[-1]} (of {len(cpus)} available)"
 
 
 # ------------------------------------------------------------- the numpy reference
@@ -199,7 +168,7 @@ def cprm_build(world: BoxWorld, n: int, seed: int = 0, sweep: str | None = None)
 
 def section_build(args, results: dict) -> None:
     n, k = args.n, args.repeats
-    res = CollisionConfig().resolution
+    res = make_checker(generate_world("narrow2d", 0)).config.resolution
     rows = []
     for sweep in sweep_modes():
         for ws in args.build_seeds:
@@ -241,7 +210,7 @@ def section_build(args, results: dict) -> None:
          "ref s", "ref connect s", "ratio ref/cprm", "same samples", "edge sets", "target"],
         rows,
     ))
-    emit(f"   cprm s = best UniformPRM.build (sample + connect columns are that run's build_.timings); the reference")
+    emit("   cprm s = best UniformPRM.build (sample + connect columns are that run's build_.timings); the reference")
     emit(f"   is timed best of {min(k, 3)}.")
     emit("   ref s = numpy reference end to end (own sampling and radius); ref connect s = its connect step alone on")
     emit("   cprm's samples and radius, whose edge set is compared with cprm's;")
@@ -362,7 +331,7 @@ def section_ompl(args, results: dict) -> None:
         seeded = f"RNG.setSeed({args.ompl_seed})"
     except Exception as exc:  # pragma: no cover
         seeded = f"seed failed: {exc!r}"
-    res = CollisionConfig().resolution
+    res = make_checker(generate_world("narrow2d", 0)).config.resolution
 
     def solve_ompl(world: BoxWorld, budget: float, validity: str) -> dict:
         checker = make_checker(world)

@@ -159,8 +159,8 @@ def test_world_with_no_free_space_fails_clearly(tmp_path: Path, capsys: pytest.C
     (files / "blocked.json").write_text(json.dumps(full))
     out = tmp_path / "d"
     code, _, err = _run(["label", "--world-files", str(files), "--n", "20", "--workers", "1", "--out", str(out)], capsys)
-    assert code == 2 and "world 0" in err and "free" in err
-    assert not list(out.glob("shard-*")) and not list(out.glob("*.tmp*"))
+    assert code == 2 and "blocked.json" in err and "free" in err
+    assert not out.exists(), "a run that labelled nothing must leave no dataset behind"
 
 
 def test_missing_and_corrupt_shards_are_reported(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

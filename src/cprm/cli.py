@@ -6,6 +6,7 @@ Exit status: 0 success, 1 planning found no path (results still written), 2 bad 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -17,6 +18,7 @@ import click
 import numpy as np
 
 from cprm import __version__
+from cprm.atomic import atomic_write_text, check_output_file, make_output_dir
 from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.errors import CprmInputError
 from cprm.planners import PLANNERS, PRMConfig, PlanResult, config_dict
@@ -35,12 +37,8 @@ def _parse_state(text: str, what: str) -> np.ndarray:
 
 def _write_json(path: str | os.PathLike, data: Any) -> None:
     """Write JSON atomically, so a failed run never leaves half a file."""
-    p = Path(path)
-    if p.parent and not p.parent.exists():
-        raise CprmInputError(f"{p}: directory {p.parent} does not exist")
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
-    os.replace(tmp, p)
+    check_output_file(path)
+    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
 
 
 def _endpoints(world: World, start: str | None, goal: str | None, source: str) -> tuple[np.ndarray, np.ndarray]:
@@ -54,17 +52,18 @@ def _endpoints(world: World, start: str | None, goal: str | None, source: str) -
     return queries[0].start, queries[0].goal
 
 
-def _check_output_path(out: str, figure: bool = True) -> None:
-    """Fail before any work if an output cannot be written: a missing folder, or a
-    figure format matplotlib does not know."""
-    if not Path(out).parent.is_dir():
-        raise CprmInputError(f"{out}: directory {Path(out).parent} does not exist")
-    if figure and Path(out).suffix:
-        from matplotlib.backend_bases import FigureCanvasBase
+def _check_figure_path(out: str) -> None:
+    """Fail before any work if a figure cannot be written: a missing folder, no
+    extension, or a format matplotlib does not know."""
+    check_output_file(out)
+    suffix = Path(out).suffix.lower()
+    from matplotlib.backend_bases import FigureCanvasBase
 
-        kinds = FigureCanvasBase.get_supported_filetypes()
-        if Path(out).suffix.lower().lstrip(".") not in kinds:
-            raise CprmInputError(f"{out}: cannot write a figure as {Path(out).suffix!r}; use one of {', '.join(sorted(kinds))}")
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    if suffix.lstrip(".") not in kinds:
+        raise CprmInputError(
+            f"{out}: cannot write a figure as {suffix or 'a file without extension'!r}; use one of {', '.join(sorted(kinds))}"
+        )
 
 
 def run_plan(
@@ -80,9 +79,9 @@ def run_plan(
 ) -> PlanResult:
     """Plan once and write the requested outputs (shared by ``plan`` and ``demo``)."""
     if json_out:
-        _check_output_path(json_out, figure=False)
+        check_output_file(json_out)
     if plot_out:
-        _check_output_path(plot_out)
+        _check_figure_path(plot_out)
     s, g = _endpoints(world, start, goal, source)
     checker = CollisionChecker.point_robot(world, collision)
     result = PLANNERS[planner_name](checker, config).plan(s, g)
@@ -90,7 +89,7 @@ def run_plan(
         data = result.to_json()
         data.update(
             world=source, start=s.tolist(), goal=g.tolist(), config=config_dict(config),
-            collision_config={"resolution": collision.resolution, "rake": collision.rake}, cprm_version=__version__,
+            collision_config=dataclasses.asdict(checker.config), cprm_version=__version__,
         )
         _write_json(json_out, data)
     if plot_out:
@@ -121,7 +120,7 @@ planner_options = [
     click.option("--connection", type=click.Choice(["radius", "knearest"]), default="radius", show_default=True),
     click.option("--gamma", "gamma", type=float, default=1.1, show_default=True, help="PRM* multiplier: gamma = this * gamma*."),
     click.option("--query-connection", type=click.Choice(["radius", "global"]), default="radius", show_default=True),
-    click.option("--resolution", type=float, default=CollisionConfig.resolution, show_default=True, help="Motion-check step."),
+    click.option("--resolution", type=float, default=None, help="Motion-check step (default: 0.005 x the world's longest side)."),
 ]
 
 
@@ -131,7 +130,7 @@ def with_planner_options(f: Any) -> Any:
     return f
 
 
-def _configs(n: int, seed: int, connection: str, gamma: float, query_connection: str, resolution: float) -> tuple[PRMConfig, CollisionConfig]:
+def _configs(n: int, seed: int, connection: str, gamma: float, query_connection: str, resolution: float | None) -> tuple[PRMConfig, CollisionConfig]:
     if not math.isfinite(gamma):
         raise CprmInputError(f"--gamma must be finite, got {gamma}")
     if seed < 0:
@@ -161,8 +160,7 @@ def world_generate(family: str, seed: int, params: tuple[str, ...], out: str) ->
     w = generate_world(family, seed, parse_param_strings(params))
     if not out.lower().endswith(".json"):
         raise CprmInputError(f"{out}: generated box worlds are saved as .json")
-    if Path(out).parent and not Path(out).parent.exists():
-        raise CprmInputError(f"{out}: directory {Path(out).parent} does not exist")
+    check_output_file(out)
     save_world(w, out)
     click.echo(f"wrote {out}: {family}, seed {seed}, {w.n_boxes} boxes")
 
@@ -175,7 +173,7 @@ def world_generate(family: str, seed: int, params: tuple[str, ...], out: str) ->
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
 def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: int, seed: int, connection: str,
-         gamma: float, query_connection: str, resolution: float, json_out: str | None, plot_out: str | None) -> None:
+         gamma: float, query_connection: str, resolution: float | None, json_out: str | None, plot_out: str | None) -> None:
     """Plan from start to goal in a world file."""
     config, collision = _configs(n, seed, connection, gamma, query_connection, resolution)
     w = load_world(world_path)
@@ -190,10 +188,10 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
 @click.option("--world-seed", type=int, default=0, show_default=True)
 @with_planner_options
 def demo(out_dir: str, family: str, world_seed: int, planner: str, n: int, seed: int, connection: str,
-         gamma: float, query_connection: str, resolution: float) -> None:
+         gamma: float, query_connection: str, resolution: float | None) -> None:
     """Generate a world, plan in it, and write world.json, result.json and plan.png."""
     config, collision = _configs(n, seed, connection, gamma, query_connection, resolution)
-    os.makedirs(out_dir, exist_ok=True)
+    make_output_dir(out_dir)
     w = generate_world(family, world_seed)
     world_file = os.path.join(out_dir, "world.json")
     save_world(w, world_file)
@@ -214,7 +212,7 @@ def demo(out_dir: str, family: str, world_seed: int, planner: str, n: int, seed:
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--no-smoothing", is_flag=True, help="Plain betweenness, without the smoothing rule.")
 @click.option("--gamma", "gamma", type=float, default=1.1, show_default=True)
-@click.option("--resolution", type=float, default=CollisionConfig.resolution, show_default=True)
+@click.option("--resolution", type=float, default=None, help="Motion-check step (default: 0.005 x the world's longest side).")
 @click.option("--shard-size", type=int, default=50, show_default=True, help="Worlds per shard.")
 @click.option("--grid-cells", type=int, default=None, help="Grid cells per axis (default 100 in 2D, 36 in 3D).")
 @click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)
@@ -222,18 +220,23 @@ def demo(out_dir: str, family: str, world_seed: int, planner: str, n: int, seed:
 @click.option("--ray-address", type=str, default=None, help="Connect to this Ray cluster instead of starting one.")
 @click.option("--out", required=True, type=click.Path(file_okay=False))
 def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | None, n: int, roots: int | None,
-          seed: int, no_smoothing: bool, gamma: float, resolution: float, shard_size: int, grid_cells: int | None,
+          seed: int, no_smoothing: bool, gamma: float, resolution: float | None, shard_size: int, grid_cells: int | None,
           executor: str, workers: int | None, ray_address: str | None, out: str) -> None:
     """Build and label PRMs on many worlds into a sharded, resumable dataset."""
     from cprm.dataset import LabelJob, run_label_job, world_files_job
 
     fields: dict[str, Any] = dict(
-        n=n, roots=roots if roots is not None else n, seed=seed, smoothing=not no_smoothing,
+        n=n, roots=roots, seed=seed, smoothing=not no_smoothing,
         gamma_multiplier=gamma, resolution=resolution, shard_size=shard_size, grid_cells=grid_cells,
     )
     if workers is not None and workers < 1:
         raise CprmInputError(f"--workers must be >= 1, got {workers}")
     if world_files is not None:
+        ctx = click.get_current_context()
+        given = [f"--{p.replace('_', '-')}" for p in ("family", "worlds", "params")
+                 if ctx.get_parameter_source(p) is click.core.ParameterSource.COMMANDLINE]
+        if given:
+            raise CprmInputError(f"--world-files labels the given files; drop {', '.join(given).replace('--params', '--param')}")
         job = world_files_job(world_files, **fields)
     else:
         job = LabelJob(family=family, params=parse_param_strings(params), worlds=worlds, **fields)
@@ -269,7 +272,7 @@ def plot_labels_cmd(data: str, world_id: int, out: str) -> None:
     from cprm.dataset import load_labelled_world
     from cprm.plots import plot_labels
 
-    _check_output_path(out)
+    _check_figure_path(out)
     lw = load_labelled_world(data, world_id)
     crit = int((lw.scores > 0).sum())
     plot_labels(out, lw.world, lw.states, lw.scores, f"{data}: world {world_id}, {crit} of {len(lw.scores)} critical")

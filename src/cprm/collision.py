@@ -25,28 +25,35 @@ nothing on short ones (VAMP's rake, in numpy).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from cprm.arrays import unique_ints
 from cprm.errors import CprmInputError
 from cprm.robots import RigidBody, robot_for
 from cprm.spaces import BoxSpace, FloatArray, StateSpace, format_state
 from cprm.worlds.base import World
 
 BoolArray = NDArray[np.bool_]
+#: The default resolution as a fraction of the world's longest side.
+DEFAULT_RESOLUTION_FRACTION = 0.005
+#: A motion across the whole space may be split into at most this many states.
+MAX_STATES_PER_MOTION = 1_000_000
 
 
 @dataclass
 class CollisionConfig:
     """How motions are checked."""
 
-    #: Largest metric distance between consecutive checked states along a motion.
-    resolution: float = 0.005
-    #: Interleaved rounds of the raked bisection (a power of two).
+    #: Largest metric distance between consecutive checked states along a motion;
+    #: ``None`` = ``DEFAULT_RESOLUTION_FRACTION`` of the world's longest side (0.005 in
+    #: the unit square, 0.1 m on a 20 m map).
+    resolution: float | None = None
+    #: Spacing, in states, of the first round's rake (a power of two); each later
+    #: round halves it.
     rake: int = 8
     #: ``"conservative"``: every checked state needs a clearance of ``sweep_margin``
     #: (half a step times the body's Lipschitz bound), so the balls around consecutive
@@ -56,7 +63,7 @@ class CollisionConfig:
     sweep: str = "conservative"
 
     def __post_init__(self) -> None:
-        if not (self.resolution > 0 and math.isfinite(self.resolution)):
+        if self.resolution is not None and not (self.resolution > 0 and math.isfinite(self.resolution)):
             raise CprmInputError(f"collision resolution must be a positive number, got {self.resolution}")
         if self.rake < 1 or self.rake & (self.rake - 1):
             raise CprmInputError(f"collision rake must be a power of two, got {self.rake}")
@@ -105,6 +112,15 @@ class CollisionChecker:
                 f"the {self.space.name} space is {self.space.workspace_dim}D but the world is {self.world.dim}D"
             )
         self._groups = self.robot.radius_groups()
+        sides = self.world.bounds[:, 1] - self.world.bounds[:, 0]
+        if self.config.resolution is None:
+            self.config = dataclasses.replace(self.config, resolution=DEFAULT_RESOLUTION_FRACTION * float(sides.max()))
+        longest = self.space.extent()
+        if longest / self.config.resolution > MAX_STATES_PER_MOTION:
+            raise CprmInputError(
+                f"collision resolution {self.config.resolution:g} is too fine for a space of extent {longest:g}: "
+                f"a motion across it would need more than {MAX_STATES_PER_MOTION:,} checked states"
+            )
         #: Clearance every valid state must have (0 for discrete checking): checked
         #: states along a motion are at most ``resolution`` apart, so every point of it
         #: lies within half of that, times the body's Lipschitz bound, of one of them.

@@ -29,11 +29,12 @@ import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from cprm import __version__
+from cprm.atomic import atomic_write, atomic_write_text, make_output_dir
 from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.criticality import CriticalityConfig, betweenness
 from cprm.errors import CprmInputError
@@ -48,12 +49,27 @@ SHARD_FORMAT = "cprm-label-shard"
 FORMAT_VERSION = 1
 #: Bumped whenever labels computed for the same config would change.
 LABEL_ALGORITHM_VERSION = 1
+
+
+def source_digest() -> str:
+    """SHA-256 over cprm's own source files: any code change gives a new code version,
+    so a resumed dataset never mixes shards made by different code."""
+    import hashlib
+
+    root = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
 SHARD_KEYS = (
     "format", "version", "shard", "world_ids", "world_seeds", "offsets", "states", "scores",
     "bounds", "box_offsets", "box_min", "box_max", "exact", "grid", "grid_resolution",
 )
 #: Default occupancy-grid cells per axis, by workspace dimension (the paper's appendix).
 DEFAULT_GRID_CELLS = {2: 100, 3: 36}
+#: Upper bound on grid cells per axis (a 3D grid of 400^3 bytes is 64 MB per world).
+MAX_GRID_CELLS = 400
 
 
 @dataclass
@@ -69,11 +85,12 @@ class LabelJob:
     #: Roadmap samples per world.
     n: int = 1000
     #: Shortest-path roots per world (``None`` = n, exact).
-    roots: int | None = 1000
+    roots: int | None = None
     seed: int = 0
     smoothing: bool = True
     gamma_multiplier: float = 1.1
-    resolution: float = CollisionConfig.resolution
+    #: Motion-check resolution (``None`` = the checker's default for each world).
+    resolution: float | None = None
     #: Worlds per shard.
     shard_size: int = 50
     #: Grid cells per axis (``None`` = 100 in 2D, 36 in 3D).
@@ -107,8 +124,8 @@ class LabelJob:
             raise CprmInputError(f"--shard-size must be >= 1, got {self.shard_size}")
         if self.seed < 0:
             raise CprmInputError(f"--seed must be non-negative, got {self.seed}")
-        if self.grid_cells is not None and self.grid_cells < 1:
-            raise CprmInputError(f"--grid-cells must be >= 1, got {self.grid_cells}")
+        if self.grid_cells is not None and not 1 <= self.grid_cells <= MAX_GRID_CELLS:
+            raise CprmInputError(f"--grid-cells must lie in 1..{MAX_GRID_CELLS}, got {self.grid_cells}")
         RoadmapConfig(gamma_multiplier=self.gamma_multiplier)
         CollisionConfig(resolution=self.resolution)
 
@@ -137,11 +154,15 @@ def world_files_job(folder: str | os.PathLike, **fields: Any) -> LabelJob:
     root = Path(folder)
     if not root.is_dir():
         raise CprmInputError(f"--world-files {root}: not a folder")
-    files = sorted(str(p) for p in root.glob("*.json"))
+    files = sorted(str(p.resolve()) for p in root.glob("*.json"))
     if not files:
         raise CprmInputError(f"--world-files {root}: holds no .json world files")
+    dims = {}
     for path in files:
-        load_box_world(path)  # a bad file fails here, before anything is written
+        dims.setdefault(load_box_world(path).dim, path)  # a bad file fails here, before anything is written
+    if len(dims) > 1:
+        (d1, f1), (d2, f2) = sorted(dims.items())[:2]
+        raise CprmInputError(f"--world-files {root}: mixes {d1}D worlds ({f1}) and {d2}D worlds ({f2}); label them separately")
     return LabelJob(world_files=files, world_digests=[file_digest(p) for p in files], **fields)
 
 
@@ -156,16 +177,18 @@ def label_world(job: LabelJob, index: int) -> dict[str, np.ndarray]:
     """Build and label world ``index``; a pure function of its arguments."""
     seed_world, seed_roadmap, seed_roots = world_seeds(job, index)
     world = load_job_world(job, index)
-    checker = CollisionChecker.point_robot(world, CollisionConfig(resolution=job.resolution))
-    config = PRMConfig(n=job.n, seed=seed_roadmap, roadmap=RoadmapConfig(gamma_multiplier=job.gamma_multiplier))
+    if job.world_files is not None:
+        seed_world = world.seed if world.seed is not None else -1  # the file's own seed, if it has one
     try:
+        checker = CollisionChecker.point_robot(world, CollisionConfig(resolution=job.resolution))
+        config = PRMConfig(n=job.n, seed=seed_roadmap, roadmap=RoadmapConfig(gamma_multiplier=job.gamma_multiplier))
         roadmap = UniformPRM(checker, config).build().roadmap_
         assert roadmap is not None
         labels = betweenness(roadmap, CriticalityConfig(job.roots, job.smoothing), np.random.default_rng(seed_roots))
+        grid = world.rasterize(job.grid_cells or DEFAULT_GRID_CELLS[world.dim])
     except CprmInputError as exc:
-        raise CprmInputError(f"world {index}: {exc}") from None
-    cells = job.grid_cells or DEFAULT_GRID_CELLS[world.dim]
-    grid = world.rasterize(cells)
+        source = job.world_files[index] if job.world_files is not None else f"world {index}"
+        raise CprmInputError(f"{source}: {exc}") from None
     exact = world.exact if world.exact is not None else np.zeros(0)
     return {
         "world_id": np.int64(index),
@@ -216,15 +239,6 @@ def _pack_shard(shard: int, worlds: list[dict[str, np.ndarray]]) -> dict[str, np
     }
 
 
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def write_shard(out: Path, shard: int, worlds: list[dict[str, np.ndarray]]) -> None:
     """Write one shard atomically."""
     arrays = _pack_shard(shard, worlds)
@@ -235,7 +249,7 @@ def write_shard(out: Path, shard: int, worlds: list[dict[str, np.ndarray]]) -> N
             fh.flush()
             os.fsync(fh.fileno())
 
-    _atomic_write(shard_path(out, shard), save)
+    atomic_write(shard_path(out, shard), save)
 
 
 def read_shard(path: Path) -> dict[str, np.ndarray]:
@@ -262,7 +276,7 @@ def _manifest(job: LabelJob) -> dict[str, Any]:
     return {
         "format": MANIFEST_FORMAT,
         "version": FORMAT_VERSION,
-        "code_version": {"cprm": __version__, "label_algorithm": LABEL_ALGORITHM_VERSION},
+        "code_version": {"cprm": __version__, "label_algorithm": LABEL_ALGORITHM_VERSION, "source": source_digest()},
         "n_worlds": job.n_worlds,
         "n_shards": job.n_shards,
         "config": job.to_dict(),
@@ -285,6 +299,16 @@ def read_manifest(out: Path) -> dict[str, Any]:
     for key in ("config", "n_worlds", "n_shards", "code_version"):
         if key not in manifest:
             raise CprmInputError(f"{path}: missing field {key!r}")
+    for key in ("n_worlds", "n_shards"):
+        if not isinstance(manifest[key], int) or isinstance(manifest[key], bool) or manifest[key] < 0:
+            raise CprmInputError(f"{path}: field {key!r} must be a non-negative integer")
+    try:
+        job = LabelJob(**manifest["config"])
+        job.validate()
+    except (TypeError, CprmInputError) as exc:
+        raise CprmInputError(f"{path}: field 'config' is not a valid label job ({exc})") from None
+    if job.n_shards != manifest["n_shards"] or job.n_worlds != manifest["n_worlds"]:
+        raise CprmInputError(f"{path}: fields 'n_worlds'/'n_shards' disagree with 'config'")
     return manifest
 
 
@@ -300,8 +324,9 @@ def _first_difference(old: dict[str, Any], new: dict[str, Any], prefix: str = ""
     return None
 
 
-def prepare_output(out: Path, job: LabelJob) -> list[int]:
-    """Create or reopen a dataset folder; return the shards still to compute."""
+def prepare_output(out: Path, job: LabelJob) -> tuple[list[int], bool]:
+    """Create or reopen a dataset folder; return the shards still to compute and
+    whether this call created the dataset (so a failed first run can remove it)."""
     manifest = _manifest(job)
     if out.exists() and not out.is_dir():
         raise CprmInputError(f"{out}: exists and is not a folder")
@@ -310,14 +335,17 @@ def prepare_output(out: Path, job: LabelJob) -> list[int]:
         diff = _first_difference({"config": old["config"], "code_version": old["code_version"]},
                                  {"config": manifest["config"], "code_version": manifest["code_version"]})
         if diff:
+            what = "code" if diff.startswith("code_version") else "arguments"
             raise CprmInputError(
-                f"{out}: holds a dataset made with different arguments ({diff}); use another --out folder or delete it"
+                f"{out}: holds a dataset made with different {what} ({diff}); use another --out folder or delete it"
             )
     elif out.exists() and any(out.iterdir()):
         raise CprmInputError(f"{out}: folder is not empty and holds no {MANIFEST}; refusing to write into it")
     else:
-        out.mkdir(parents=True, exist_ok=True)
-        _atomic_write(out / MANIFEST, lambda tmp: tmp.write_text(json.dumps(manifest, indent=1) + "\n"))
+        created = not out.exists()
+        make_output_dir(out)
+        atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+        return list(range(job.n_shards)), created
     for stale in out.glob("*.tmp-*"):
         stale.unlink()
     todo = []
@@ -327,7 +355,7 @@ def prepare_output(out: Path, job: LabelJob) -> list[int]:
             read_shard(path)  # a finished shard must be whole; say so now, not at training time
         else:
             todo.append(shard)
-    return todo
+    return todo, False
 
 
 def _shard_worlds(job: LabelJob, shard: int) -> range:
@@ -367,11 +395,29 @@ def _run_ray(job: LabelJob, worlds: list[int], workers: int, address: str | None
     task = ray.remote(_label_world_from_dict)
     spec = job.to_dict()
     pending = {task.remote(spec, i): i for i in worlds}
-    while pending:
-        done, _ = ray.wait(list(pending), num_returns=1)
-        for ref in done:
-            index = pending.pop(ref)
-            yield index, ray.get(ref)
+    try:
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                index = pending.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayTaskError as exc:
+                    # Bad input inside a task is still bad input: surface the one-line reason.
+                    if isinstance(exc.cause, CprmInputError):
+                        raise CprmInputError(str(exc.cause)) from None
+                    raise
+                yield index, result
+    finally:
+        for ref in pending:
+            ray.cancel(ref)
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (respects affinity masks and container limits)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
 
 
 @dataclass
@@ -396,28 +442,35 @@ def run_label_job(
     job.validate()
     if executor not in ("local", "ray"):
         raise CprmInputError(f"--executor must be 'local' or 'ray', got {executor!r}")
+    if ray_address and executor != "ray":
+        raise CprmInputError("--ray-address needs --executor ray")
     out_path = Path(out)
     t0 = time.perf_counter()
-    todo = prepare_output(out_path, job)
-    workers = workers or os.cpu_count() or 1
+    todo, created = prepare_output(out_path, job)
+    workers = workers or available_cpus()
     worlds = [i for shard in todo for i in _shard_worlds(job, shard)]
-    if executor == "ray":
-        stream = _run_ray(job, worlds, workers, ray_address)
-    else:
-        stream = _run_local(job, worlds, workers)
     from tqdm import tqdm
 
     waiting: dict[int, dict[int, dict[str, np.ndarray]]] = {s: {} for s in todo}
     written = 0
-    with tqdm(total=len(worlds), desc="labelling worlds", unit="world", disable=None if progress else True) as bar:
-        for index, result in stream:
-            shard = index // job.shard_size
-            waiting[shard][index] = result
-            bar.update(1)
-            if len(waiting[shard]) == len(_shard_worlds(job, shard)):
-                write_shard(out_path, shard, [waiting[shard][i] for i in _shard_worlds(job, shard)])
-                del waiting[shard]
-                written += 1
+    try:
+        stream = _run_ray(job, worlds, workers, ray_address) if executor == "ray" else _run_local(job, worlds, workers)
+        with tqdm(total=len(worlds), desc="labelling worlds", unit="world", disable=None if progress else True) as bar:
+            for index, result in stream:
+                shard = index // job.shard_size
+                waiting[shard][index] = result
+                bar.update(1)
+                if len(waiting[shard]) == len(_shard_worlds(job, shard)):
+                    write_shard(out_path, shard, [waiting[shard][i] for i in _shard_worlds(job, shard)])
+                    del waiting[shard]
+                    written += 1
+    except BaseException:
+        if written == 0 and not any(out_path.glob("shard-*.npz")):
+            # Nothing was labelled: leave no dataset behind, so a corrected rerun starts clean.
+            (out_path / MANIFEST).unlink(missing_ok=True)
+            if created:
+                out_path.rmdir()
+        raise
     return LabelReport(written, job.n_shards - len(todo), len(worlds), time.perf_counter() - t0)
 
 

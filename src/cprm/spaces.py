@@ -124,8 +124,10 @@ class StateSpace(ABC):
 
     # -- shared helpers ------------------------------------------------------------
     def extent(self) -> float:
-        """Length of the diagonal of the translational bounds."""
-        return float(np.linalg.norm(self.bounds[:, 1] - self.bounds[:, 0]))
+        """The largest distance between two states: the bounds' diagonal combined with
+        the largest rotation (pi radians, weighted)."""
+        diagonal = float(np.linalg.norm(self.bounds[:, 1] - self.bounds[:, 0]))
+        return math.hypot(diagonal, math.pi * getattr(self, "rotation_weight", 0.0))
 
     def validate(self, x: ArrayLike, what: str = "state") -> FloatArray:
         """Check states given by a user and return them as ``float64[N, D]``.

@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from cprm.errors import CprmInputError
 from cprm.worlds.base import BoolArray, FloatArray, World

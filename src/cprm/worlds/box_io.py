@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from cprm.atomic import atomic_write_text
 from cprm.errors import CprmInputError
 from cprm.worlds.box import BoxWorld, Query
 
@@ -59,10 +60,7 @@ def box_world_to_dict(world: BoxWorld) -> dict[str, Any]:
 
 def save_box_world(world: BoxWorld, path: str | os.PathLike) -> None:
     """Write ``world`` as JSON, atomically (a temp file, then a rename)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(box_world_to_dict(world), indent=1) + "\n")
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(box_world_to_dict(world), indent=1) + "\n")
 
 
 def load_box_world(path: str | os.PathLike) -> BoxWorld:
