@@ -108,7 +108,7 @@ def test_radius_uses_estimated_free_volume() -> None:
     checker = CollisionChecker.point_robot(world, CollisionConfig(sweep="discrete"))
     planner = UniformPRM(checker, PRMConfig(n=3000, seed=1)).build()
     # Free fraction from rejection sampling is close to the exact one.
-    assert planner.build_.free_volume == pytest.approx(world.free_volume_fraction_hint(), abs=0.02)
+    assert planner.build_.free_volume == pytest.approx(world.free_fraction(), abs=0.02)
 
 
 def test_roadmap_serves_many_queries() -> None:

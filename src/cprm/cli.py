@@ -286,6 +286,9 @@ def main(argv: list[str] | None = None) -> None:
     except CprmInputError as exc:
         click.echo(f"cprm: error: {exc}", err=True)
         sys.exit(2)
+    except MemoryError:
+        click.echo("cprm: error: out of memory: the job is too large for this machine (lower --n, --worlds or the grid size)", err=True)
+        sys.exit(2)
     except click.exceptions.Abort:
         click.echo("cprm: aborted", err=True)
         sys.exit(130)

@@ -170,6 +170,13 @@ class CollisionChecker:
             return not self.world.ball_collides(tuple(state[: self.space.workspace_dim]), self.sweep_margin)
         return bool(self._valid(np.asarray(state, dtype=np.float64).reshape(1, -1))[0])
 
+    def require_valid(self, state: ArrayLike, what: str) -> FloatArray:
+        """A user-given state (start, goal), normalised, or a clear error naming it."""
+        x = self.space.validate(state, what)[0]
+        if not self.check_states(x[None])[0]:
+            raise CprmInputError(self.describe_invalid(x, what))
+        return x
+
     def describe_invalid(self, state: FloatArray, what: str) -> str:
         """Why a single state is invalid, for error messages."""
         where = format_state(state)

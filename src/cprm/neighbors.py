@@ -50,10 +50,9 @@ class NeighborIndex:
         """Pairs ``(q, i)``: indexed state ``i`` lies within ``radius`` of ``queries[q]``."""
         q = np.atleast_2d(np.asarray(queries, dtype=np.float64))
         qe = self.space.embed(q)
-        lists = self._tree.query_ball_point(qe.points, radius)
-        counts = np.fromiter((len(x) for x in lists), dtype=np.intp, count=len(lists))
+        counts, flat = _flatten(self._tree.query_ball_point(qe.points, radius))
         qi = np.repeat(qe.owner, counts)
-        si = self._emb.owner[np.fromiter((v for x in lists for v in x), dtype=np.intp, count=int(counts.sum()))]
+        si = self._emb.owner[flat]
         if not (qe.exact and self._emb.exact):
             qi, si = unique_pairs(qi, si, len(self))
             close = self.space.distance(q[qi], self.states[si]) <= radius
@@ -83,10 +82,9 @@ class NeighborIndex:
         d[cand == np.arange(n)[:, None]] = np.inf
         d[:, 1:][cand[:, 1:] == cand[:, :-1]] = np.inf  # count each state once
         d.sort(axis=1)
-        lists = self._tree.query_ball_point(self._emb.points[:n], d[:, k - 1] * (1 + 1e-12))
-        counts = np.fromiter((len(x) for x in lists), dtype=np.intp, count=n)
+        counts, flat = _flatten(self._tree.query_ball_point(self._emb.points[:n], d[:, k - 1] * (1 + 1e-12)))
         i = np.repeat(np.arange(n), counts)
-        j = self._emb.owner[np.fromiter((v for x in lists for v in x), dtype=np.intp, count=int(counts.sum()))]
+        j = self._emb.owner[flat]
         i, j = unique_pairs(i, j, n)
         keep = i != j
         i, j = i[keep], j[keep]
@@ -94,3 +92,10 @@ class NeighborIndex:
         i, j = i[order], j[order]
         rank = np.arange(len(i)) - np.searchsorted(i, i)
         return i[rank < k].astype(np.intp), j[rank < k].astype(np.intp)
+
+
+def _flatten(lists: np.ndarray) -> tuple[IntArray, IntArray]:
+    """``query_ball_point``'s list of index lists as (length of each, all indices)."""
+    counts = np.fromiter((len(x) for x in lists), dtype=np.intp, count=len(lists))
+    flat = np.fromiter((v for x in lists for v in x), dtype=np.intp, count=int(counts.sum()))
+    return counts, flat

@@ -126,6 +126,9 @@ class UniformPRM:
     def plan(self, start: ArrayLike, goal: ArrayLike) -> PlanResult:
         """Answer one query, building the roadmap first if needed."""
         t0 = time.perf_counter()
+        # Bad endpoints fail before the (possibly long) roadmap build.
+        start = self.checker.require_valid(start, "start")
+        goal = self.checker.require_valid(goal, "goal")
         if self.roadmap_ is None:
             self.build()
         assert self.roadmap_ is not None and self.build_ is not None

@@ -14,16 +14,14 @@ the graph, so one roadmap serves many queries.
 Example
 -------
 >>> import numpy as np
->>> from cprm.spaces import BoxSpace
+>>> from cprm.collision import CollisionChecker
+>>> from cprm.roadmap import Roadmap
 >>> from cprm.worlds import BoxWorld
->>> from cprm.arrays import pair_keys, unique_pairs
-from cprm.collision import CollisionChecker
 >>> world = BoxWorld(np.array([[0.0, 1], [0, 1]]), np.zeros((0, 2)), np.zeros((0, 2)))
->>> checker = CollisionChecker(world, BoxSpace.unit(2))
->>> rm = Roadmap(checker, np.array([[0.1, 0.1], [0.5, 0.5], [0.9, 0.9]]))
+>>> rm = Roadmap(CollisionChecker.point_robot(world), np.array([[0.1, 0.1], [0.5, 0.5], [0.9, 0.9]]))
 >>> rm.connect_radius(0.6)
 2
->>> rm.query([0.1, 0.1], [0.9, 0.9]).success
+>>> rm.query([0.1, 0.1], [0.9, 0.9], connect="radius", radius=0.6).success
 True
 """
 
@@ -119,7 +117,11 @@ class Roadmap:
     def __init__(self, checker: CollisionChecker, nodes: ArrayLike):
         self.checker = checker
         self.space = checker.space
-        self.nodes: FloatArray = np.asarray(nodes, dtype=np.float64).reshape(-1, self.space.dim)
+        self.nodes: FloatArray = np.asarray(nodes, dtype=np.float64)
+        if self.nodes.size == 0:
+            self.nodes = self.nodes.reshape(0, self.space.dim)
+        if self.nodes.ndim != 2 or self.nodes.shape[1] != self.space.dim:
+            raise CprmInputError(f"roadmap nodes must be an array [N, {self.space.dim}], got shape {self.nodes.shape}")
         self._ei = np.zeros(0, dtype=np.intp)
         self._ej = np.zeros(0, dtype=np.intp)
         self._ew = np.zeros(0, dtype=np.float64)
@@ -229,11 +231,8 @@ class Roadmap:
         start or goal that is malformed, out of bounds or in collision.
         """
         t0 = time.perf_counter()
-        s = self.space.validate(start, "start")[0]
-        g = self.space.validate(goal, "goal")[0]
-        for name, x in (("start", s), ("goal", g)):
-            if not self.checker.check_states(x[None])[0]:
-                raise CprmInputError(self.checker.describe_invalid(x, name))
+        s = self.checker.require_valid(start, "start")
+        g = self.checker.require_valid(goal, "goal")
         if connect not in ("radius", "global"):
             raise CprmInputError(f"query connect must be 'radius' or 'global', got {connect!r}")
         if connect == "radius" and radius is None:
@@ -260,14 +259,15 @@ class Roadmap:
         graph = _symmetric_csr(n + 2, ei, ej, ew)
         t1 = time.perf_counter()
         dist, pred = csgraph.dijkstra(graph, directed=False, indices=n, return_predecessors=True)
-        cost = float(dist[n + 1])
-        if math.isfinite(cost):
+        if math.isfinite(dist[n + 1]):
             chain = [n + 1]
             while chain[-1] != n:
                 chain.append(int(pred[chain[-1]]))
             chain.reverse()
             inner = np.array(chain[1:-1], dtype=np.intp)
             path = np.vstack([s[None], self.nodes[inner], g[None]])
+            # The cost is the path's own length (edge weights are floored for csgraph).
+            cost = float(self.space.distance(path[:-1], path[1:]).sum())
             result = QueryResult(True, cost, path, inner)
         else:
             result = QueryResult(False, math.inf, np.zeros((0, self.space.dim)), np.zeros(0, dtype=np.intp))

@@ -61,8 +61,11 @@ class UniformSampler:
             have += int(ok.sum())
             acceptance = max(have, 1) / attempts
             if attempts > limit:
+                margin = self.checker.sweep_margin
+                why = (f"; every state needs a clearance of {margin:g} (half the motion-check resolution), "
+                       "so a finer resolution frees more space" if margin > 0 else "")
                 raise CprmInputError(
-                    f"found only {have} of {n} free states in {attempts} samples: the world has (almost) no free space"
+                    f"found only {have} of {n} free states in {attempts} samples: the world has (almost) no free space{why}"
                 )
         states = np.concatenate(found)[:n] if found else np.zeros((0, space.dim))
         return SampleBatch(states, attempts, have)

@@ -165,7 +165,16 @@ class StateSpace(ABC):
 
     def to_dict(self) -> dict:
         """A JSON-ready description (used in results and checkpoints)."""
-        return {"name": self.name, "bounds": self.bounds.tolist()}
+        out = {"name": self.name, "bounds": self.bounds.tolist()}
+        if hasattr(self, "rotation_weight"):
+            out["rotation_weight"] = self.rotation_weight
+        return out
+
+
+def _check_rotation_weight(weight: float) -> float:
+    if not (weight > 0 and math.isfinite(weight)):
+        raise CprmInputError(f"rotation_weight must be a positive number, got {weight}")
+    return float(weight)
 
 
 def format_state(x: ArrayLike) -> str:
@@ -220,9 +229,7 @@ class SE2Space(StateSpace):
         super().__init__(bounds)
         if self.workspace_dim != 2:
             raise CprmInputError(f"SE2 bounds must have 2 rows, got {self.workspace_dim}")
-        if not (rotation_weight > 0 and math.isfinite(rotation_weight)):
-            raise CprmInputError(f"rotation_weight must be a positive number, got {rotation_weight}")
-        self.rotation_weight = float(rotation_weight)
+        self.rotation_weight = _check_rotation_weight(rotation_weight)
 
     def sample_uniform(self, n: int, rng: np.random.Generator) -> FloatArray:
         pos = self._sample_positions(n, rng)
@@ -272,8 +279,6 @@ class SE2Space(StateSpace):
         c, s = np.cos(x[..., 2]), np.sin(x[..., 2])
         return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
-    def to_dict(self) -> dict:
-        return {**super().to_dict(), "rotation_weight": self.rotation_weight}
 
 
 class SE3Space(StateSpace):
@@ -289,9 +294,7 @@ class SE3Space(StateSpace):
         super().__init__(bounds)
         if self.workspace_dim != 3:
             raise CprmInputError(f"SE3 bounds must have 3 rows, got {self.workspace_dim}")
-        if not (rotation_weight > 0 and math.isfinite(rotation_weight)):
-            raise CprmInputError(f"rotation_weight must be a positive number, got {rotation_weight}")
-        self.rotation_weight = float(rotation_weight)
+        self.rotation_weight = _check_rotation_weight(rotation_weight)
 
     def sample_uniform(self, n: int, rng: np.random.Generator) -> FloatArray:
         pos = self._sample_positions(n, rng)
@@ -374,8 +377,6 @@ class SE3Space(StateSpace):
             -2,
         )
 
-    def to_dict(self) -> dict:
-        return {**super().to_dict(), "rotation_weight": self.rotation_weight}
 
 
 def space_from_dict(spec: dict) -> StateSpace:

@@ -7,8 +7,28 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import NDArray
 
+from cprm.errors import CprmInputError
+
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+
+#: World sides must lie in this range (in world units): outside it, metric and KD-tree
+#: arithmetic loses its meaning.
+MIN_SIDE, MAX_SIDE = 1e-6, 1e9
+
+
+def check_bounds(bounds: FloatArray, what: str = "world bounds") -> FloatArray:
+    """Validate ``float[d, 2]`` workspace bounds for d = 2 or 3 and return them."""
+    b = np.asarray(bounds, dtype=np.float64)
+    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] not in (2, 3):
+        raise CprmInputError(f"{what} must be [[lo, hi]] for 2 or 3 axes, got {b.tolist()}")
+    if not np.all(np.isfinite(b)) or np.any(b[:, 1] <= b[:, 0]):
+        raise CprmInputError(f"{what} need finite lo < hi on every axis, got {b.tolist()}")
+    sides = b[:, 1] - b[:, 0]
+    if np.any(sides < MIN_SIDE) or np.any(sides > MAX_SIDE) or np.any(np.abs(b) > MAX_SIDE):
+        raise CprmInputError(f"{what} {b.tolist()} must have sides between {MIN_SIDE:g} and {MAX_SIDE:g} within +-{MAX_SIDE:g}")
+    return b
 
 
 class World(ABC):
@@ -41,9 +61,6 @@ class World(ABC):
         """``True`` where a point is inside an obstacle or outside the bounds."""
         return self.spheres_collide(points, 0.0)
 
-    @abstractmethod
-    def free_volume_fraction_hint(self) -> float:
-        """Fraction of the workspace that is free, used when no estimate is at hand."""
 
     def out_of_bounds(self, centers: FloatArray, radius: float) -> BoolArray:
         """Balls that stick out of the workspace bounds."""

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from cprm.errors import CprmInputError
-from cprm.worlds.base import BoolArray, FloatArray, World
+from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
 from cprm.worlds.grid import GridWorld
 
 _FREE, _BLOCKED, _MIXED = 0, 1, 2
@@ -52,16 +52,17 @@ class BoxWorld(World):
     direct_test_max_boxes: int = 12
 
     def __post_init__(self) -> None:
-        self.bounds = np.asarray(self.bounds, dtype=np.float64)
-        d = self.bounds.shape[0] if self.bounds.ndim == 2 else -1
-        if self.bounds.ndim != 2 or self.bounds.shape[1] != 2 or d not in (2, 3):
-            raise CprmInputError(f"world bounds must be [[lo, hi]] for 2 or 3 axes, got {self.bounds.tolist()}")
-        if np.any(self.bounds[:, 1] <= self.bounds[:, 0]) or not np.all(np.isfinite(self.bounds)):
-            raise CprmInputError(f"world bounds need finite lo < hi on every axis, got {self.bounds.tolist()}")
-        self.mins = np.asarray(self.mins, dtype=np.float64).reshape(-1, d)
-        self.maxs = np.asarray(self.maxs, dtype=np.float64).reshape(-1, d)
+        self.bounds = check_bounds(self.bounds)
+        d = self.dim
+        self.mins = np.asarray(self.mins, dtype=np.float64)
+        self.maxs = np.asarray(self.maxs, dtype=np.float64)
+        for name, arr in (("mins", self.mins), ("maxs", self.maxs)):
+            if arr.size == 0:
+                arr.shape = (0, d)
+            elif arr.ndim != 2 or arr.shape[1] != d:
+                raise CprmInputError(f"box {name} must be an array [boxes, {d}] for a {d}D world, got shape {arr.shape}")
         if self.mins.shape != self.maxs.shape:
-            raise CprmInputError("box mins and maxs must have the same shape")
+            raise CprmInputError(f"box mins {self.mins.shape} and maxs {self.maxs.shape} must have the same shape")
         bad = np.any(self.mins > self.maxs, axis=1) | ~np.all(np.isfinite(self.mins) & np.isfinite(self.maxs), axis=1)
         if np.any(bad):
             k = int(np.flatnonzero(bad)[0])
@@ -173,8 +174,8 @@ class BoxWorld(World):
                 return True
         return False
 
-    def free_volume_fraction_hint(self) -> float:
-        """Exact free fraction for disjoint boxes (an upper bound on the blocked part otherwise)."""
+    def free_fraction(self) -> float:
+        """Free fraction of the bounds; exact for disjoint boxes (a lower bound otherwise)."""
         lo = np.clip(self.mins, self.bounds[:, 0], self.bounds[:, 1])
         hi = np.clip(self.maxs, self.bounds[:, 0], self.bounds[:, 1])
         blocked = float(np.prod(hi - lo, axis=1).sum()) if self.n_boxes else 0.0

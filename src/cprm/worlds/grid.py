@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
 from cprm.errors import CprmInputError
-from cprm.worlds.base import BoolArray, FloatArray, World
+from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
 
 
 class GridWorld(World):
@@ -63,7 +63,7 @@ class GridWorld(World):
         self.occupied_at = int(occupied_at)
         self.unknown_is_obstacle = bool(unknown_is_obstacle)
         self.shape = tuple(int(s) for s in c.shape)
-        self.bounds = np.stack([o, o + self.resolution * np.array(self.shape)], axis=1)
+        self.bounds = check_bounds(np.stack([o, o + self.resolution * np.array(self.shape)], axis=1), "grid bounds")
         self.blocked: BoolArray = (self.cells >= self.occupied_at) | (
             (self.cells < 0) & self.unknown_is_obstacle
         )
@@ -140,9 +140,6 @@ class GridWorld(World):
             found[cand] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
         hit[near] = found
         return hit
-
-    def free_volume_fraction_hint(self) -> float:
-        return float(1.0 - self.blocked.mean())
 
     def __repr__(self) -> str:
         return f"GridWorld(shape={self.shape}, resolution={self.resolution}, origin={self.origin.tolist()})"
