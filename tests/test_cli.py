@@ -338,8 +338,8 @@ def test_version(capsys) -> None:
 
 def test_demo_writes_outputs(tmp_path: Path, capsys) -> None:
     out_dir = tmp_path / "demo" / "nested"
-    code, out, err = run(["demo", "--out-dir", out_dir, "--n", "300"], capsys)
-    assert code in (0, 1), err  # a 300-sample roadmap may or may not cross the walls
+    code, out, err = run(["demo", "--out-dir", out_dir], capsys)
+    assert code == 0, err  # the README's demo, with its defaults, finds a path
     assert "Traceback" not in err
     assert sorted(p.name for p in out_dir.iterdir()) == ["plan.png", "result.json", "world.json"]
     world = load_box_world(out_dir / "world.json")
@@ -353,7 +353,8 @@ def test_demo_writes_outputs(tmp_path: Path, capsys) -> None:
 
 def test_demo_3d(tmp_path: Path, capsys) -> None:
     code, _, err = run(["demo", "--out-dir", tmp_path, "--family", "narrow3d", "--world-seed", "2", "--n", "200"], capsys)
-    assert code in (0, 1), err
+    assert code in (0, 1), err  # 200 samples may miss the holes; the exit code must say which
+    assert json.loads((tmp_path / "result.json").read_text())["success"] is (code == 0)
     assert load_box_world(tmp_path / "world.json").dim == 3
     assert (tmp_path / "plan.png").read_bytes().startswith(PNG_SIGNATURE)
 
@@ -412,3 +413,25 @@ def test_plot_formats(wall_world: Path, tmp_path: Path, capsys) -> None:
         code, _, err = run(["plan", "--world", wall_world, "--n", "50", "--plot", tmp_path / name], capsys)
         assert code in (0, 1), err
         assert (tmp_path / name).read_bytes().startswith(magic)
+
+
+def test_too_fine_resolution_and_absurd_bounds_are_rejected(tmp_path: Path, capsys) -> None:
+    world = tmp_path / "w.json"
+    assert run(["world", "generate", "--family", "narrow2d", "--out", world], capsys)[0] == 0
+    code, _, err = run(["plan", "--world", world, "--resolution", "1e-20"], capsys)
+    assert_one_line_error(code, err, "resolution", "too fine")
+    huge = tmp_path / "huge.json"
+    huge.write_text(json.dumps({"format": "cprm-box-world", "version": 1, "bounds": [[0, 1e308], [0, 1e308]], "boxes": []}))
+    code, _, err = run(["plan", "--world", huge, "--start", "1,1", "--goal", "2,2"], capsys)
+    assert_one_line_error(code, err, "bounds", "sides between")
+
+
+def test_plan_on_a_ros_map(tmp_path: Path, capsys) -> None:
+    ros = Path(__file__).parent / "data" / "maps" / "tb3_world.yaml"
+    out = tmp_path / "r.json"
+    code, _, err = run(["plan", "--world", ros, "--start", "-2,-0.5", "--goal", "1.5,0.5", "--n", "1500", "--json", out], capsys)
+    assert code == 0, err
+    result = json.loads(out.read_text())
+    assert result["collision_config"]["resolution"] == pytest.approx(0.005 * 19.2)
+    code, _, err = run(["plan", "--world", ros, "--start", "-9,-9", "--goal", "1.5,0.5"], capsys)
+    assert_one_line_error(code, err, "start", "(-9, -9)")

@@ -14,6 +14,7 @@ from cprm.errors import CprmInputError
 from cprm.robots import RigidBody
 from cprm.spaces import BoxSpace, SE2Space, SE3Space
 from cprm.worlds import BoxWorld, GridWorld, generate_world
+from reference import brute_force_ball_hits
 
 
 def random_box_world(seed: int, d: int, n_boxes: int) -> BoxWorld:
@@ -21,20 +22,6 @@ def random_box_world(seed: int, d: int, n_boxes: int) -> BoxWorld:
     lo = rng.random((n_boxes, d)) * 0.9
     size = rng.random((n_boxes, d)) * 0.25
     return BoxWorld(np.array([[0.0, 1.0]] * d), lo, np.minimum(lo + size, 1.0))
-
-
-def brute_force_ball_hits(world: BoxWorld, centers: np.ndarray, radius: float) -> np.ndarray:
-    """One ball, one box at a time, straight from the definition."""
-    hits = np.zeros(len(centers), dtype=bool)
-    for n, c in enumerate(centers):
-        if np.any(c - radius < world.bounds[:, 0]) or np.any(c + radius > world.bounds[:, 1]):
-            hits[n] = True
-            continue
-        for lo, hi in zip(world.mins, world.maxs):
-            if math.dist(c, np.clip(c, lo, hi)) <= radius:
-                hits[n] = True
-                break
-    return hits
 
 
 @settings(max_examples=30, deadline=None)

@@ -212,3 +212,41 @@ def test_job_validation() -> None:
         LabelJob(worlds=0).validate()
     with pytest.raises(CprmInputError, match="seed"):
         LabelJob(seed=-1).validate()
+
+
+def test_conflicting_or_inconsistent_label_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    files = tmp_path / "mixed"
+    files.mkdir()
+    save_box_world(generate_world("narrow2d", 1), files / "a.json")
+    save_box_world(generate_world("narrow3d", 1), files / "b.json")
+    out = tmp_path / "never"
+    code, _, err = _run(["label", "--world-files", str(files), "--out", str(out)], capsys)
+    assert code == 2 and "mixes 2D worlds" in err
+    code, _, err = _run(["label", "--world-files", str(files), "--family", "narrow2d", "--out", str(out)], capsys)
+    assert code == 2 and "drop --family" in err
+    code, _, err = _run(["label", "--worlds", "2", "--ray-address", "localhost:1", "--out", str(out)], capsys)
+    assert code == 2 and "--executor ray" in err
+    code, _, err = _run(["label", "--worlds", "2", "--grid-cells", "100000", "--out", str(out)], capsys)
+    assert code == 2 and "--grid-cells" in err
+    assert not out.exists()
+
+
+def test_corrupt_manifest_is_reported(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "d"
+    run_label_job(LabelJob(**SMALL), out, workers=1, progress=False)
+    manifest = json.loads((out / "manifest.json").read_text())
+    for broken in ({**manifest, "config": {"foo": 1}}, {**manifest, "n_shards": "x"}, {**manifest, "n_shards": 7}):
+        (out / "manifest.json").write_text(json.dumps(broken))
+        for argv in (["label-stats", str(out)], ["plot-labels", "--data", str(out), "--out", str(tmp_path / "p.png")]):
+            code, _, err = _run(argv, capsys)
+            assert code == 2 and "manifest.json" in err and "Traceback" not in err
+
+
+def test_code_changes_refuse_resume(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import cprm.dataset as ds
+
+    out = tmp_path / "d"
+    run_label_job(LabelJob(**SMALL), out, workers=1, progress=False)
+    monkeypatch.setattr(ds, "source_digest", lambda: "0123456789abcdef")
+    with pytest.raises(CprmInputError, match="different code"):
+        run_label_job(LabelJob(**SMALL), out, workers=1, progress=False)

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import math
 
+import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.sparse import csgraph
 
 from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.errors import CprmInputError
 from cprm.roadmap import Roadmap, prm_star_gamma, prm_star_k, prm_star_radius, unit_ball_volume
 from cprm.samplers import UniformSampler
 from cprm.worlds import BoxWorld, generate_world
+from reference import motion_is_free
 
 
 def test_unit_ball_volumes() -> None:
@@ -47,13 +48,8 @@ def _sampled_roadmap(seed: int, n: int, world: BoxWorld | None = None) -> Roadma
 
 def _pairwise_valid(rm: Roadmap, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """Reference motion validity, one motion at a time through the dense discretisation."""
-    out = np.zeros(len(i), dtype=bool)
-    res = rm.checker.config.resolution
-    for m, (a, b) in enumerate(zip(rm.nodes[i], rm.nodes[j])):
-        n = max(math.ceil(np.linalg.norm(b - a) / res), 1)
-        pts = a + np.outer(np.arange(n + 1) / n, b - a)
-        out[m] = not rm.checker.world.spheres_collide(pts, rm.checker.sweep_margin).any()
-    return out
+    res, margin = rm.checker.config.resolution, rm.checker.sweep_margin
+    return np.array([motion_is_free(rm.checker.world, a, b, res, margin) for a, b in zip(rm.nodes[i], rm.nodes[j])], dtype=bool)
 
 
 def _edge_set(rm: Roadmap) -> set[tuple[int, int]]:
@@ -149,10 +145,17 @@ def test_query_finds_the_shortest_roadmap_path_and_leaves_the_roadmap_alone() ->
     np.testing.assert_array_equal(res.path[0], q.start)
     np.testing.assert_array_equal(res.path[-1], q.goal)
     assert res.cost == pytest.approx(np.linalg.norm(np.diff(res.path, axis=0), axis=1).sum())
-    # Dijkstra's answer is a true shortest path: compare with csgraph on the roadmap alone.
-    dist = csgraph.dijkstra(rm.graph, indices=res.path_nodes[0])
-    inner = np.linalg.norm(np.diff(res.path[1:-1], axis=0), axis=1).sum()
-    assert inner == pytest.approx(dist[res.path_nodes[-1]])
+    # Dijkstra's answer is a true shortest path: networkx on the roadmap plus the start
+    # and goal links, built here from the reference motion check, agrees.
+    g = nx.Graph()
+    i, j, w = rm.edges()
+    g.add_weighted_edges_from(zip(i.tolist(), j.tolist(), w.tolist()))
+    for name, end in (("s", q.start), ("g", q.goal)):
+        near = np.flatnonzero(np.linalg.norm(rm.nodes - end, axis=1) <= 0.12)
+        for k in near:
+            if motion_is_free(world, end, rm.nodes[k], rm.checker.config.resolution, rm.checker.sweep_margin):
+                g.add_edge(name, int(k), weight=float(np.linalg.norm(rm.nodes[k] - end)))
+    assert res.cost == pytest.approx(nx.shortest_path_length(g, "s", "g", weight="weight"))
     glob = rm.query(q.start, q.goal, connect="global")
     assert glob.success and glob.cost <= res.cost + 1e-12
 
