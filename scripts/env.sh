@@ -11,8 +11,12 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 stamp="$VENV/.cprm-installed-$(cat pyproject.toml scripts/env.sh | sha256sum | cut -c1-16)-${CPRM_EXTRAS:-base}"
 if [ ! -f "$stamp" ]; then
-  # PyTorch is pinned to the CPU build that later stages use; an open range would pull CUDA.
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "torch==2.13.0"
+  # PyTorch is pinned to 2.13.0, the CPU build this project's machines hold locally; an
+  # open range would pull a multi-GB CUDA build. Elsewhere, point CPRM_TORCH_INDEX_URL at
+  # PyTorch's CPU wheel index to get the CPU build from there.
+  torch_index=()
+  [ -n "${CPRM_TORCH_INDEX_URL:-}" ] && torch_index=(--index-url "$CPRM_TORCH_INDEX_URL")
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "${torch_index[@]}" "torch==2.13.0"
   spec="."
   [ -n "$CPRM_EXTRAS" ] && spec=".[$CPRM_EXTRAS]"
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e "$spec"
