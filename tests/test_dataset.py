@@ -85,9 +85,11 @@ def test_3d_dataset_stores_36_cubed_grids(tmp_path: Path) -> None:
     assert lw.exact.shape == (9,)
 
 
-def test_kill_and_resume_matches_an_uninterrupted_run(tmp_path: Path) -> None:
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_kill_and_resume_matches_an_uninterrupted_run(tmp_path: Path, workers: str) -> None:
+    """SIGKILL the whole process group (driver and pool workers) part-way, then resume."""
     args = ["label", "--family", "narrow2d", "--worlds", "8", "--n", "400", "--roots", "400",
-            "--seed", "5", "--shard-size", "1", "--workers", "1"]
+            "--seed", "5", "--shard-size", "1", "--workers", workers]
     killed = tmp_path / "killed"
     proc = subprocess.Popen([CPRM, *args, "--out", str(killed)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
