@@ -36,8 +36,8 @@ def _parse_state(text: str, what: str) -> np.ndarray:
 
 
 def _write_json(path: str | os.PathLike, data: Any) -> None:
-    """Write JSON atomically, so a failed run never leaves half a file."""
-    check_output_file(path)
+    """Write JSON atomically, so a failed run never leaves half a file (callers check
+    the path before planning, so a bad one fails early)."""
     atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
 
 
@@ -113,14 +113,18 @@ def _summary(result: PlanResult) -> str:
     )
 
 
+gamma_option = click.option("--gamma", "gamma", type=float, default=1.1, show_default=True,
+                            help="PRM* multiplier: gamma = this * gamma*.")
+resolution_option = click.option("--resolution", type=float, default=None,
+                                 help="Motion-check step (default: 0.005 x the world's longest side).")
 planner_options = [
     click.option("--planner", type=click.Choice(sorted(PLANNERS)), default="uniform", show_default=True),
     click.option("--n", "n", type=int, default=2000, show_default=True, help="Roadmap samples."),
     click.option("--seed", type=int, default=0, show_default=True),
     click.option("--connection", type=click.Choice(["radius", "knearest"]), default="radius", show_default=True),
-    click.option("--gamma", "gamma", type=float, default=1.1, show_default=True, help="PRM* multiplier: gamma = this * gamma*."),
+    gamma_option,
     click.option("--query-connection", type=click.Choice(["radius", "global"]), default="radius", show_default=True),
-    click.option("--resolution", type=float, default=None, help="Motion-check step (default: 0.005 x the world's longest side)."),
+    resolution_option,
 ]
 
 
@@ -211,8 +215,8 @@ def demo(out_dir: str, family: str, world_seed: int, planner: str, n: int, seed:
 @click.option("--roots", type=int, default=None, help="Shortest-path roots m per world (default: n, exact).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--no-smoothing", is_flag=True, help="Plain betweenness, without the smoothing rule.")
-@click.option("--gamma", "gamma", type=float, default=1.1, show_default=True)
-@click.option("--resolution", type=float, default=None, help="Motion-check step (default: 0.005 x the world's longest side).")
+@gamma_option
+@resolution_option
 @click.option("--shard-size", type=int, default=50, show_default=True, help="Worlds per shard.")
 @click.option("--grid-cells", type=int, default=None, help="Grid cells per axis (default 100 in 2D, 36 in 3D).")
 @click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)
@@ -233,10 +237,11 @@ def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | 
         raise CprmInputError(f"--workers must be >= 1, got {workers}")
     if world_files is not None:
         ctx = click.get_current_context()
-        given = [f"--{p.replace('_', '-')}" for p in ("family", "worlds", "params")
-                 if ctx.get_parameter_source(p) is click.core.ParameterSource.COMMANDLINE]
+        flags = {"family": "--family", "worlds": "--worlds", "params": "--param"}
+        given = [flag for name, flag in flags.items()
+                 if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE]
         if given:
-            raise CprmInputError(f"--world-files labels the given files; drop {', '.join(given).replace('--params', '--param')}")
+            raise CprmInputError(f"--world-files labels the given files; drop {', '.join(given)}")
         job = world_files_job(world_files, **fields)
     else:
         job = LabelJob(family=family, params=parse_param_strings(params), worlds=worlds, **fields)

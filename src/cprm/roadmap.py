@@ -258,7 +258,8 @@ class Roadmap:
         ew = np.concatenate([self._ew, w])
         graph = _symmetric_csr(n + 2, ei, ej, ew)
         t1 = time.perf_counter()
-        dist, pred = csgraph.dijkstra(graph, directed=False, indices=n, return_predecessors=True)
+        # The CSR holds both directions, so a directed search is exact (and faster).
+        dist, pred = csgraph.dijkstra(graph, directed=True, indices=n, return_predecessors=True)
         if math.isfinite(dist[n + 1]):
             chain = [n + 1]
             while chain[-1] != n:
