@@ -1,0 +1,64 @@
+"""Regenerate the shipped models from scratch: label, train, evaluate.
+
+``cprm train-default`` runs this. For each shipped preset it labels the preset's
+training dataset (``<data>/<family>``, seed 0) and a held-out one (``<data>/<family>-test``,
+100 worlds from seed 1, a disjoint seed stream) unless they exist, trains the network,
+saves it as float16 into ``<out>/<preset>.pt``, and evaluates it on the held-out worlds.
+Labelling resumes, so an interrupted run picks up where it stopped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from cprm.dataset import LabelJob, run_label_job, MANIFEST
+from cprm.evaluation import RankingScores, evaluate, held_out_worlds
+from cprm.preset import Preset, load_preset
+from cprm.training import TrainReport, load_labelled_states, train_model
+
+#: The models cprm ships, in training order.
+SHIPPED = ("narrow2d-local", "narrow2d-exact", "narrow3d-local", "narrow3d-exact")
+#: Held-out evaluation worlds per family (seed ``HELD_OUT_SEED``).
+HELD_OUT_WORLDS = 100
+HELD_OUT_SEED = 1
+
+
+@dataclass
+class DefaultModel:
+    name: str
+    path: Path
+    report: TrainReport
+    evaluation: list[RankingScores]
+
+
+def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
+    """The label job behind a preset's training (or held-out) dataset."""
+    d = preset.dataset
+    if held_out:
+        return LabelJob(family=d.family, worlds=HELD_OUT_WORLDS, n=d.n, roots=d.roots, seed=HELD_OUT_SEED)
+    return LabelJob(family=d.family, worlds=d.worlds, n=d.n, roots=d.roots, seed=d.seed)
+
+
+def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:
+    """Label ``job`` into ``folder`` unless it is already complete (resumes otherwise)."""
+    if not (folder / MANIFEST).exists() or len(list(folder.glob("shard-*.npz"))) < job.n_shards:
+        run_label_job(job, folder, progress=progress)
+    return folder
+
+
+def train_default(data_dir: str | Path, out_dir: str | Path, names: tuple[str, ...] = SHIPPED,
+                  device: str = "cpu", progress: bool = True) -> list[DefaultModel]:
+    """Label (if needed), train, save and evaluate each named shipped model."""
+    data, out = Path(data_dir), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    done = []
+    for name in names:
+        preset = load_preset(name)
+        train_dir = ensure_dataset(dataset_job(preset), data / preset.dataset.family, progress)
+        test_dir = ensure_dataset(dataset_job(preset, held_out=True), data / f"{preset.dataset.family}-test", progress)
+        model, report = train_model(preset, load_labelled_states(train_dir, preset), device=device, progress=progress)
+        model.info["evaluation"] = [r.to_dict() for r in evaluate(model, held_out_worlds(test_dir))]
+        path = model.save(out / f"{name}.pt", half=True)
+        done.append(DefaultModel(name, path, report, [RankingScores(**r) for r in model.info["evaluation"]]))
+    return done

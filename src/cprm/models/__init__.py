@@ -1,0 +1,1 @@
+"""Pretrained criticality models shipped with cprm (trained by `cprm train-default`)."""

@@ -1,0 +1,1 @@
+"""Per-experiment presets: one TOML file per paper experiment (see ``cprm.preset``)."""
