@@ -188,6 +188,16 @@ class Roadmap:
         self._graph = None
         return int(ok.sum())
 
+    def set_trusted_edges(self, i: IntArray, j: IntArray, lengths: FloatArray) -> None:
+        """Replace the edges with motions a caller has already checked (unique, canonical ``i < j``).
+
+        Incremental planners such as Hybrid PRM check each new node's motions as they
+        go; this keeps them from checking every motion a second time.
+        """
+        self._ei, self._ej = np.asarray(i, dtype=np.intp), np.asarray(j, dtype=np.intp)
+        self._ew = np.maximum(np.asarray(lengths, dtype=np.float64), MIN_EDGE_WEIGHT)
+        self._graph = None
+
     def connect_radius(self, radius: float) -> int:
         """Check every pair within ``radius`` and add the collision-free ones."""
         i, j = self.index.pairs_within(radius)
