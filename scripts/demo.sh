@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
-# The demo: generate a 2D narrow-passage world, plan in it, write demo_out/{world.json,result.json,plan.png}.
-source "$(dirname "$0")/env.sh" ""
-exec cprm demo --out-dir demo_out "$@"
+# The demo: Critical PRM against uniform, Hybrid PRM, the r_n-only ablation and OMPL on
+# held-out 2D narrow-passage worlds, with the shipped models; writes runs/demo/report.md.
+source "$(dirname "$0")/env.sh" "ompl"
+exec cprm demo "$@"

@@ -336,27 +336,19 @@ def test_version(capsys) -> None:
 # -- demo ---------------------------------------------------------------------------------
 
 
-def test_demo_writes_outputs(tmp_path: Path, capsys) -> None:
+def test_demo_runs_the_reduced_benchmark(tmp_path: Path, capsys) -> None:
     out_dir = tmp_path / "demo" / "nested"
-    code, out, err = run(["demo", "--out-dir", out_dir], capsys)
-    assert code == 0, err  # the README's demo, with its defaults, finds a path
+    code, out, err = run(["demo", "--out", out_dir, "--problems", "2"], capsys)
+    assert code == 0, err
     assert "Traceback" not in err
-    assert sorted(p.name for p in out_dir.iterdir()) == ["plan.png", "result.json", "world.json"]
-    world = load_box_world(out_dir / "world.json")
-    assert world.family == "narrow2d" and world.seed == 0
-    result = json.loads((out_dir / "result.json").read_text())
-    assert result["success"] is (code == 0)
-    assert result["start"] == world.queries[0].start.tolist()
-    assert (out_dir / "plan.png").read_bytes().startswith(PNG_SIGNATURE)
-    assert f"wrote {out_dir}/result.json" in out
-
-
-def test_demo_3d(tmp_path: Path, capsys) -> None:
-    code, _, err = run(["demo", "--out-dir", tmp_path, "--family", "narrow3d", "--world-seed", "2", "--n", "200"], capsys)
-    assert code in (0, 1), err  # 200 samples may miss the holes; the exit code must say which
-    assert json.loads((tmp_path / "result.json").read_text())["success"] is (code == 0)
-    assert load_box_world(tmp_path / "world.json").dim == 3
-    assert (tmp_path / "plan.png").read_bytes().startswith(PNG_SIGNATURE)
+    for name in ("results.json", "summary.json", "runs.json", "report.md", "success_vs_time.png", "cost_vs_time.png",
+                 "example.png", "headline.md"):
+        assert (out_dir / name).exists(), name
+    methods = set(json.loads((out_dir / "results.json").read_text())["methods"])
+    assert {"uniform", "hybrid", "critical", "critical-local"} <= methods
+    report = (out_dir / "report.md").read_text()
+    assert "| critical |" in report and "success_vs_time.png" in report
+    assert out.rstrip().splitlines()[-1].startswith("files:")
 
 
 # -- a real process -----------------------------------------------------------------------

@@ -21,10 +21,14 @@ from cprm import __version__
 from cprm.atomic import atomic_write_text, check_output_file, make_output_dir
 from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.errors import CprmInputError
-from cprm.planners import PLANNERS, PRMConfig, PlanResult, config_dict
+from cprm.hybrid import HybridPRM
+from cprm.planners import PLANNERS as _BASE_PLANNERS, PRMConfig, PlanResult, config_dict
 from cprm.roadmap import RoadmapConfig
 from cprm.worlds import BoxWorld, World, generate_world, load_world, save_world
 from cprm.worlds.families import FAMILIES, parse_param_strings
+
+#: Planners `cprm plan` offers (the learned ones need a model: see `cprm bench`).
+PLANNERS = {**_BASE_PLANNERS, "hybrid": HybridPRM}
 
 
 def _parse_state(text: str, what: str) -> np.ndarray:
@@ -187,26 +191,6 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
 
 
 @cli.command()
-@click.option("--out-dir", type=click.Path(file_okay=False), default="demo_out", show_default=True)
-@click.option("--family", type=click.Choice(sorted(FAMILIES)), default="narrow2d", show_default=True)
-@click.option("--world-seed", type=int, default=0, show_default=True)
-@with_planner_options
-def demo(out_dir: str, family: str, world_seed: int, planner: str, n: int, seed: int, connection: str,
-         gamma: float, query_connection: str, resolution: float | None) -> None:
-    """Generate a world, plan in it, and write world.json, result.json and plan.png."""
-    config, collision = _configs(n, seed, connection, gamma, query_connection, resolution)
-    make_output_dir(out_dir)
-    w = generate_world(family, world_seed)
-    world_file = os.path.join(out_dir, "world.json")
-    save_world(w, world_file)
-    result = run_plan(w, world_file, None, None, planner, config, collision,
-                      os.path.join(out_dir, "result.json"), os.path.join(out_dir, "plan.png"))
-    click.echo(f"world {world_file}; " + _summary(result))
-    click.echo(f"wrote {out_dir}/result.json and {out_dir}/plan.png")
-    sys.exit(0 if result.success else 1)
-
-
-@cli.command()
 @click.option("--family", type=click.Choice(sorted(FAMILIES)), default="narrow2d", show_default=True)
 @click.option("--param", "params", multiple=True, help="Family parameter key=value (repeatable).")
 @click.option("--worlds", type=int, default=1000, show_default=True)
@@ -306,3 +290,7 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(exc.exit_code)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
+
+
+# Commands defined in their own modules register themselves on `cli`.
+from cprm import cli_bench, cli_learn  # noqa: E402,F401

@@ -86,20 +86,10 @@ def plot_plan(
     plt.close(fig)
 
 
-def plot_labels(
-    path_png: str | os.PathLike,
-    world: World,
-    states: FloatArray,
-    scores: np.ndarray,
-    title: str = "",
-) -> None:
-    """Samples sized and coloured by log criticality over the world (the paper's Fig. 3c).
-
-    Non-critical samples (score 0) are small grey dots, so the few critical ones stand out.
-    """
+def draw_labels(fig: Any, ax: Any, world: World, states: FloatArray, scores: np.ndarray) -> None:
+    """Samples sized and coloured by log criticality; score-0 samples as small grey dots."""
     pos = np.asarray(states)[:, :2]
     logc = np.log1p(np.asarray(scores, dtype=np.float64))
-    fig, ax = plt.subplots(figsize=(7, 7))
     draw_world(ax, world)
     zero = logc <= 0
     ax.scatter(pos[zero, 0], pos[zero, 1], s=3, c="0.6", lw=0, label=f"score 0 ({zero.sum()})")
@@ -111,10 +101,86 @@ def plot_labels(
         sc = ax.scatter(crit[:, 0], crit[:, 1], s=size, c=vals, cmap="plasma", lw=0.3, edgecolors="k",
                         label=f"critical ({len(vals)})")
         fig.colorbar(sc, ax=ax, fraction=0.046, pad=0.04, label="log(1 + criticality)")
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def plot_labels(
+    path_png: str | os.PathLike,
+    world: World,
+    states: FloatArray,
+    scores: np.ndarray,
+    title: str = "",
+) -> None:
+    """Samples sized and coloured by log criticality over the world (the paper's Fig. 3c).
+
+    Non-critical samples (score 0) are small grey dots, so the few critical ones stand out.
+    """
+    fig, ax = plt.subplots(figsize=(7, 7))
+    draw_labels(fig, ax, world, states, scores)
     if world.dim == 3:
         title += " (x-y projection)"
     ax.set_title(title, fontsize=10)
-    ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path_png, dpi=120)
+    plt.close(fig)
+
+
+def plot_criticality_map(
+    path_png: str | os.PathLike,
+    world: World,
+    predict: Any,
+    states: FloatArray,
+    scores: np.ndarray,
+    title: str = "",
+    resolution: int = 200,
+    z: float | None = None,
+) -> None:
+    """Predicted criticality over a dense grid of positions (the paper's Fig. 3d), beside
+    the ground-truth labels. ``predict(states) -> float[N]``; 3D worlds are shown as the
+    x-y slice at height ``z`` (default: the middle)."""
+    b = world.bounds
+    xs = np.linspace(b[0, 0], b[0, 1], resolution + 1)[:-1] + (b[0, 1] - b[0, 0]) / (2 * resolution)
+    ys = np.linspace(b[1, 0], b[1, 1], resolution + 1)[:-1] + (b[1, 1] - b[1, 0]) / (2 * resolution)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    grid = np.column_stack([gx.ravel(), gy.ravel()])
+    if world.dim == 3:
+        z = float(b[2].mean()) if z is None else z
+        grid = np.column_stack([grid, np.full(len(grid), z)])
+    pred = np.log1p(np.asarray(predict(grid), dtype=np.float64)).reshape(resolution, resolution)
+    pred[world.points_collide(grid).reshape(resolution, resolution)] = np.nan
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6))
+    im = left.imshow(pred.T, origin="lower", extent=(b[0, 0], b[0, 1], b[1, 0], b[1, 1]), cmap="plasma",
+                     interpolation="nearest")
+    draw_world(left, world)
+    fig.colorbar(im, ax=left, fraction=0.046, pad=0.04, label="predicted log(1 + criticality)")
+    left.set_title("prediction" + (f" (slice z = {z:.3f})" if world.dim == 3 else ""), fontsize=10)
+    draw_labels(fig, right, world, states, scores)
+    right.set_title("labels" + (" (x-y projection)" if world.dim == 3 else ""), fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path_png, dpi=110)
+    plt.close(fig)
+
+
+def plot_roadmap_panels(path_png: str | os.PathLike, world: World, space: StateSpace,
+                        panels: list[dict[str, Any]], title: str = "") -> None:
+    """Roadmaps side by side in one world (the paper's Fig. 2).
+
+    Each panel dict holds ``title``, ``nodes``, ``edges`` (int[E, 2]), ``path``, ``start``,
+    ``goal`` and optionally ``highlight`` (node indices drawn large, e.g. critical states).
+    """
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 6.5), squeeze=False)
+    for ax, p in zip(axes[0], panels):
+        draw_world(ax, world)
+        note = draw_roadmap(ax, space, p["nodes"], np.asarray(p["edges"], dtype=np.intp).reshape(-1, 2))
+        hi = np.asarray(p.get("highlight", []), dtype=np.intp)
+        if hi.size:
+            pos = space.position(p["nodes"][hi])
+            ax.scatter(pos[:, 0], pos[:, 1], s=60, c="gold", edgecolors="k", lw=0.8, zorder=5, label="critical")
+        draw_path(ax, space, np.asarray(p["path"]), np.asarray(p["start"]), np.asarray(p["goal"]))
+        ax.set_title(p["title"] + note, fontsize=10)
+        ax.legend(loc="upper right", fontsize=8)
+    fig.suptitle(title + (" (x-y projection)" if world.dim == 3 else ""), fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path_png, dpi=110)
     plt.close(fig)

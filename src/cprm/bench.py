@@ -1,0 +1,381 @@
+"""The benchmark of the paper's Fig. 4: every method on the same held-out problems.
+
+A bench preset (``cprm/presets/bench/*.toml``) names the world family, the models, the
+number of problems and each method's sweep: sample budgets n for the roadmap methods,
+time budgets for OMPL. For every sweep point every method solves every problem once
+(build the roadmap, answer the problem's query) and the run's computation time,
+success and cost are recorded; :mod:`cprm.bench_stats` turns the runs into
+``results.json`` and ``summary.json``.
+
+* **Held-out problems.** World k is ``generate_world(family, seed_k)`` with seeds drawn
+  from a stream of their own (``SeedSequence([TEST_STREAM, seed])``); any seed that
+  generated a training world of a model in use is skipped, so no test world was seen
+  in training. ``worlds=DIR`` uses the box-world files there and all their queries.
+* **Comparable times.** Runs are single-threaded (``torch.set_num_threads(1)``); each
+  method first solves problem 0 once untimed, so JIT compilation and lazy imports are
+  not charged to the first run. The roadmap methods' time is ``timings["total"]`` of
+  the plan (sampling, prediction with features, connection, search).
+* **OMPL's budget sweep.** OMPL's PRM and PRM* stop at the first exact solution. One
+  run per problem at the largest budget gives every smaller budget b too: the run
+  succeeds within b iff it solved by time b, and then costs its solve time, else b.
+* **Sweeps stop early** at the first point whose success rate reaches ``stop_at``.
+* Every path found is checked by :func:`cprm.validation.validate_path` at a tenth of
+  the planner's resolution (outside the timing); ``runs.json`` records each run and
+  whether its path was valid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from cprm.bench_stats import RunRecord, aggregate, headline_table, summarize
+from cprm.collision import CollisionChecker
+from cprm.critical_prm import CriticalConfig, CriticalPRM, critical_count
+from cprm.dataset import LabelJob, world_seeds
+from cprm.errors import CprmInputError
+from cprm.hybrid import HybridConfig, HybridPRM
+from cprm.model import CriticalityModel, load_model
+from cprm.planners import PRMConfig, UniformPRM
+from cprm.validation import validate_path
+from cprm.worlds import BoxWorld, generate_world, load_world
+
+#: Entropy that keeps benchmark world seeds apart from every other seed stream.
+TEST_STREAM = 0x7E57_C0DE
+ROADMAP_METHODS = ("uniform", "hybrid", "critical", "critical-local", "critical-exact")
+OMPL_METHODS = ("ompl-prm", "ompl-prmstar")
+METHODS = ROADMAP_METHODS + OMPL_METHODS
+LEARNED = ("critical", "critical-local", "critical-exact")
+
+
+@dataclass
+class BenchPreset:
+    """One benchmark's problems, models and sweeps."""
+
+    name: str
+    family: str
+    problems: int = 50
+    params: dict[str, Any] = field(default_factory=dict)
+    #: Learned method -> shipped model name or checkpoint path.
+    models: dict[str, str] = field(default_factory=dict)
+    #: Method -> ascending sweep of sample budgets n.
+    sweeps: dict[str, list[int]] = field(default_factory=dict)
+    #: OMPL's time budgets in seconds (ascending).
+    ompl_budgets: list[float] = field(default_factory=lambda: [0.1, 1.0])
+    stop_at: float = 1.0
+    #: The Fig. 2 example: Critical PRM with ``critical_n`` samples beside uniform with ``uniform_n``.
+    example: dict[str, int] = field(default_factory=lambda: {"critical_n": 20, "uniform_n": 1000})
+
+    def check(self, source: str) -> None:
+        if self.problems < 1:
+            raise CprmInputError(f"{source}: problems must be >= 1, got {self.problems}")
+        bad = sorted(set(self.sweeps) - set(ROADMAP_METHODS))
+        if bad:
+            raise CprmInputError(f"{source}: unknown method {bad[0]!r} in [sweeps] (known: {', '.join(ROADMAP_METHODS)})")
+        for method, values in self.sweeps.items():
+            if not values or any(not isinstance(v, int) or v < 1 for v in values) or sorted(values) != values:
+                raise CprmInputError(f"{source}: sweeps.{method} must be ascending positive integers, got {values}")
+        b = self.ompl_budgets
+        if not b or any(not v > 0 for v in b) or sorted(b) != b:
+            raise CprmInputError(f"{source}: ompl_budgets must be ascending positive seconds, got {b}")
+        if not 0 < self.stop_at <= 1:
+            raise CprmInputError(f"{source}: stop_at must lie in (0, 1], got {self.stop_at}")
+
+
+def bench_preset_names() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("cprm.presets.bench").iterdir() if p.name.endswith(".toml"))
+
+
+def load_bench_preset(name_or_path: str) -> BenchPreset:
+    """A shipped bench preset by name (``narrow2d``), or a TOML file."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml":
+        if not path.is_file():
+            raise CprmInputError(f"{path}: bench preset file not found")
+        text, source = path.read_text(), str(path)
+    else:
+        entry = resources.files("cprm.presets.bench") / f"{name_or_path}.toml"
+        if not entry.is_file():
+            raise CprmInputError(f"unknown bench preset {name_or_path!r}; shipped: {', '.join(bench_preset_names())}")
+        text, source = entry.read_text(), f"bench preset {name_or_path}"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CprmInputError(f"{source}: not valid TOML: {exc}") from None
+    names = {f.name for f in dataclasses.fields(BenchPreset)}
+    bad = sorted(set(data) - names)
+    if bad:
+        raise CprmInputError(f"{source}: unknown key {bad[0]!r} (expected one of {sorted(names)})")
+    try:
+        preset = BenchPreset(**data)
+    except TypeError as exc:
+        raise CprmInputError(f"{source}: {exc}") from None
+    preset.check(source)
+    return preset
+
+
+@dataclass
+class Problem:
+    """One planning problem: a world and a query."""
+
+    world: BoxWorld
+    start: np.ndarray
+    goal: np.ndarray
+    label: str
+
+
+def training_world_seeds(models: list[CriticalityModel]) -> set[int]:
+    """The world seeds behind every training dataset these models record."""
+    seeds: set[int] = set()
+    for m in models:
+        config = m.info.get("dataset")
+        if not config:
+            continue
+        job = LabelJob(**config)
+        if job.world_files is None:
+            seeds.update(world_seeds(job, i)[0] for i in range(job.n_worlds))
+    return seeds
+
+
+def held_out_problems(family: str, k: int, seed: int, params: dict[str, Any], exclude: set[int]) -> list[Problem]:
+    """k generated worlds from the benchmark's own seed stream, skipping ``exclude``."""
+    stream = np.random.SeedSequence([TEST_STREAM, seed]).generate_state(2 * k + len(exclude) + 8)
+    seeds = [int(s) for s in stream if int(s) not in exclude][:k]
+    problems = []
+    for s in seeds:
+        w = generate_world(family, s, params)
+        problems.append(Problem(w, w.queries[0].start, w.queries[0].goal, f"{family} seed {s}"))
+    return problems
+
+
+def problems_from_folder(folder: str | Path) -> list[Problem]:
+    """Every query of every box-world ``.json`` file in ``folder``."""
+    path = Path(folder)
+    if not path.is_dir():
+        raise CprmInputError(f"--worlds {folder}: not a folder")
+    files = sorted(path.glob("*.json"))
+    if not files:
+        raise CprmInputError(f"--worlds {folder}: no .json world files in it")
+    problems = []
+    for f in files:
+        world = load_world(f)
+        if not isinstance(world, BoxWorld) or not world.queries:
+            raise CprmInputError(f"{f}: a benchmark world needs at least one stored query")
+        for q_index, q in enumerate(world.queries):
+            problems.append(Problem(world, q.start, q.goal, f"{f.name} query {q_index}"))
+    return problems
+
+
+@dataclass
+class Outcome:
+    success: bool
+    time_s: float
+    cost: float
+    path: np.ndarray
+    timings: dict[str, float]
+
+
+def run_seed(seed: int, problem: int, point: int, method: int) -> int:
+    """A run's seed, a pure function of where it sits in the benchmark."""
+    return int(np.random.SeedSequence([seed, problem, point, method]).generate_state(1)[0])
+
+
+def roadmap_runner(method: str, models: dict[str, CriticalityModel]) -> Callable[[CollisionChecker, Problem, int, int], Outcome]:
+    """A function that builds ``method`` with budget n and solves one problem."""
+
+    def make(checker: CollisionChecker, n: int, seed: int) -> Any:
+        if method == "uniform":
+            return UniformPRM(checker, PRMConfig(n=n, seed=seed, query_connection="global"))
+        if method == "hybrid":
+            return HybridPRM(checker, HybridConfig(n=n, seed=seed, query_connection="global"))
+        model = models[method]
+        connection = "local" if method == "critical-local" else "global"
+        return CriticalPRM(checker, model, CriticalConfig(n=n, seed=seed, critical_connection=connection), name=method)
+
+    def run(checker: CollisionChecker, problem: Problem, n: int, seed: int) -> Outcome:
+        r = make(checker, n, seed).plan(problem.start, problem.goal)
+        return Outcome(r.success, r.timings["total"], r.cost, r.path, r.timings)
+
+    return run
+
+
+def _check_methods(methods: list[str], preset: BenchPreset) -> list[str]:
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}")
+    missing = [m for m in methods if m in ROADMAP_METHODS and m not in preset.sweeps]
+    if missing:
+        raise CprmInputError(f"bench preset {preset.name} has no sweep for method {missing[0]!r}")
+    return methods
+
+
+@dataclass
+class BenchResult:
+    results: dict[str, Any]
+    summary: dict[str, Any]
+    runs: list[dict[str, Any]]
+    skipped: dict[str, str]
+    files: list[Path]
+    table: str
+
+
+def run_benchmark(
+    preset: BenchPreset,
+    out: str | Path,
+    methods: list[str] | None = None,
+    problems: int | None = None,
+    seed: int = 0,
+    worlds: str | Path | None = None,
+    sweep_override: list[int] | None = None,
+    progress: Callable[[str], None] = print,
+) -> BenchResult:
+    """Run the benchmark and write results.json, summary.json, runs.json, ompl.log and plots."""
+    from cprm.bench_plots import plot_benchmark
+    from cprm.ompl_log import write_ompl_log
+    from cprm.ompl_planners import OMPL_MISSING, ompl_available
+
+    out_dir = Path(out)
+    methods = _check_methods(list(methods or [m for m in METHODS if m in preset.sweeps or m in OMPL_METHODS]), preset)
+    skipped: dict[str, str] = {}
+    if not ompl_available():
+        for m in [m for m in methods if m in OMPL_METHODS]:
+            skipped[m] = OMPL_MISSING
+            progress(f"skipping {m}: {OMPL_MISSING}")
+        methods = [m for m in methods if m not in OMPL_METHODS]
+    models = {m: load_model(preset.models[m]) for m in methods if m in LEARNED}
+    if worlds is not None:
+        probs = problems_from_folder(worlds)[: problems or None]
+    else:
+        probs = held_out_problems(preset.family, problems or preset.problems, seed, preset.params,
+                                  training_world_seeds(list(models.values())))
+    sweeps = {m: list(sweep_override or preset.sweeps[m]) for m in methods if m in ROADMAP_METHODS}
+    for m, values in sweeps.items():
+        if m in models:
+            lam = models[m].preset.planner.lam
+            for n in values:
+                critical_count(n, lam)  # refuses n <= λ·log n before any work
+    out_dir.mkdir(parents=True, exist_ok=True)
+    torch_threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    records: list[RunRecord] = []
+    runs: list[dict[str, Any]] = []
+    ompl_runs: dict[str, list[dict[str, Any]]] = {}
+    checkers = [CollisionChecker.point_robot(p.world) for p in probs]
+    t_bench = time.perf_counter()
+    try:
+        for mi, method in enumerate(methods):
+            t_method = time.perf_counter()
+            if method in OMPL_METHODS:
+                _run_ompl(method, mi, probs, checkers, preset.ompl_budgets, seed, records, runs, ompl_runs)
+            else:
+                run = roadmap_runner(method, models)
+                run(checkers[0], probs[0], sweeps[method][0], run_seed(seed, 0, 0, mi))  # untimed warm-up
+                for pi, n in enumerate(sweeps[method]):
+                    ok = 0
+                    for k, (prob, checker) in enumerate(zip(probs, checkers)):
+                        o = run(checker, prob, n, run_seed(seed, k, pi, mi))
+                        _record(method, n, k, o, prob, checker, records, runs)
+                        ok += o.success
+                    if ok >= preset.stop_at * len(probs):
+                        break
+            progress(f"{method:15s} done in {time.perf_counter() - t_method:7.1f} s")
+    finally:
+        torch.set_num_threads(torch_threads)
+    results = aggregate(records, len(probs))
+    summary = summarize(results)
+    files = [_write_json(out_dir / "results.json", results), _write_json(out_dir / "summary.json", summary)]
+    meta = {"preset": dataclasses.asdict(preset), "seed": seed, "methods": methods, "skipped": skipped,
+            "problems": [p.label for p in probs], "wall_s": time.perf_counter() - t_bench,
+            "models": {m: {"name": mod.name, "preset": mod.preset.name} for m, mod in models.items()}, "runs": runs}
+    files.append(_write_json(out_dir / "runs.json", meta))
+    log_planners = {f"{r['method']}_n{r['n']}": [] for r in runs if r["method"] in ROADMAP_METHODS}
+    for r in runs:
+        if r["method"] in ROADMAP_METHODS:
+            log_planners[f"{r['method']}_n{r['n']}"].append(
+                {"time": r["time_s"], "solved": r["success"], "solution length": r["cost"],
+                 "solution segments": r["segments"]})
+    log_planners.update(ompl_runs)
+    if log_planners:
+        limit = max(preset.ompl_budgets) if ompl_runs else max(r["time_s"] for r in runs)
+        files.append(write_ompl_log(out_dir / "ompl.log", f"cprm_{preset.name}", log_planners, limit, seed=seed,
+                                    setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
+    files += plot_benchmark(results, out_dir)
+    table = headline_table(results, summary)
+    (out_dir / "headline.md").write_text(table + "\n")
+    files.append(out_dir / "headline.md")
+    invalid = sum(1 for r in runs if r["success"] and not r["valid"])
+    if invalid:
+        progress(f"warning: {invalid} returned paths failed independent validation (see runs.json)")
+    return BenchResult(results, summary, runs, skipped, files, table)
+
+
+def _record(method: str, sweep: float, k: int, o: Outcome, prob: Problem, checker: CollisionChecker,
+            records: list[RunRecord], runs: list[dict[str, Any]]) -> None:
+    valid = True
+    if o.success:
+        valid = validate_path(prob.world, checker.space, o.path, resolution=checker.config.resolution / 10).valid
+    cost = o.cost if o.success else math.inf
+    records.append(RunRecord(method, sweep, k, bool(o.success), float(o.time_s), float(cost)))
+    runs.append({"method": method, "n": sweep, "problem": k, "success": bool(o.success), "time_s": float(o.time_s),
+                 "cost": float(cost) if o.success else None, "valid": bool(valid),
+                 "segments": max(len(o.path) - 1, 0) if o.success else None,
+                 "timings": {key: float(v) for key, v in o.timings.items()}})
+
+
+def _run_ompl(method: str, mi: int, probs: list[Problem], checkers: list[CollisionChecker], budgets: list[float],
+              seed: int, records: list[RunRecord], runs: list[dict[str, Any]],
+              ompl_runs: dict[str, list[dict[str, Any]]]) -> None:
+    from cprm.ompl_planners import OMPLConfig, OMPLPlanner
+
+    limit = max(budgets)
+    kind = method.removeprefix("ompl-")
+    OMPLPlanner(checkers[0], OMPLConfig(kind, time_limit=min(limit, 0.05), seed=1)).plan(probs[0].start, probs[0].goal)
+    ompl_runs[method] = []
+    for k, (prob, checker) in enumerate(zip(probs, checkers)):
+        cfg = OMPLConfig(kind, time_limit=limit, seed=1 + run_seed(seed, k, 0, mi) % (2**31 - 2))
+        r = OMPLPlanner(checker, cfg).plan(prob.start, prob.goal)
+        ompl_runs[method].append(r.to_run())
+        t = r.timings["total"]
+        for b in budgets:
+            solved = r.success and t <= b
+            o = Outcome(solved, t if solved else b, r.cost if solved else math.inf, r.path if solved else r.path[:0],
+                        {"total": t if solved else b})
+            _record(method, b, k, o, prob, checker, records, runs)
+
+
+def _write_json(path: Path, data: Any) -> Path:
+    from cprm.atomic import atomic_write_text
+
+    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+    return path
+
+
+def example_figure(preset: BenchPreset, problem: Problem, model: CriticalityModel, out: Path, seed: int = 0) -> Path:
+    """The paper's Fig. 2: Critical PRM with few samples beside uniform PRM with many."""
+    from cprm.plots import plot_roadmap_panels
+
+    checker = CollisionChecker.point_robot(problem.world)
+    n_c, n_u = preset.example["critical_n"], preset.example["uniform_n"]
+    crit = CriticalPRM(checker, model, CriticalConfig(n=n_c, seed=seed))
+    rc = crit.plan(problem.start, problem.goal)
+    ru = UniformPRM(checker, PRMConfig(n=n_u, seed=seed, query_connection="global")).plan(problem.start, problem.goal)
+    panels = []
+    for r, label, hi in ((rc, f"Critical PRM, n = {n_c}", crit.critical_), (ru, f"uniform PRM, n = {n_u}", [])):
+        i, j, _ = r.roadmap.edges()
+        status = f"path cost {r.cost:.3f}" if r.success else "no path"
+        panels.append({"title": f"{label}: {status}, {r.timings['total'] * 1e3:.1f} ms", "nodes": r.roadmap.nodes,
+                       "edges": np.column_stack([i, j]), "path": r.path, "start": problem.start,
+                       "goal": problem.goal, "highlight": hi})
+    path = out / "example.png"
+    plot_roadmap_panels(path, problem.world, checker.space, panels, f"{problem.label} (model {model.name})")
+    return path

@@ -1,0 +1,1 @@
+"""Benchmark presets for `cprm bench --preset NAME` (see ``cprm.bench``)."""
