@@ -216,6 +216,9 @@ def _check_methods(methods: list[str], preset: BenchPreset) -> list[str]:
     missing = [m for m in methods if m in ROADMAP_METHODS and m not in preset.sweeps]
     if missing:
         raise CprmInputError(f"bench preset {preset.name} has no sweep for method {missing[0]!r}")
+    no_model = [m for m in methods if m in LEARNED and m not in preset.models]
+    if no_model:
+        raise CprmInputError(f"bench preset {preset.name} names no model for method {no_model[0]!r} (add it to [models])")
     return methods
 
 
@@ -252,7 +255,10 @@ def run_benchmark(
             skipped[m] = OMPL_MISSING
             progress(f"skipping {m}: {OMPL_MISSING}")
         methods = [m for m in methods if m not in OMPL_METHODS]
-    models = {m: load_model(preset.models[m]) for m in methods if m in LEARNED}
+    loaded: dict[str, CriticalityModel] = {}
+    for name in {preset.models[m] for m in methods if m in LEARNED}:
+        loaded[name] = load_model(name)
+    models = {m: loaded[preset.models[m]] for m in methods if m in LEARNED}
     if worlds is not None:
         probs = problems_from_folder(worlds)[: problems or None]
     else:
