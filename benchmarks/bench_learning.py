@@ -39,14 +39,14 @@ def prediction(name: str, family: str, states: int, repeats: int) -> list[list[s
     precisions = ["float32"] + (["bfloat16"] if bfloat16_is_fast() else [])
     for precision in precisions:
         model = load_model(name, precision=precision)
-        timings: dict[str, float] = {}
 
-        def once() -> None:
+        def once() -> dict[str, float]:
+            timings: dict[str, float] = {}
             model.predict(world, x, timings=timings)
+            return timings
 
         once()
-        best, _ = best_of(once, repeats)
-        model.predict(world, x, timings=timings)
+        best, timings = best_of(once, repeats)  # the split of the fastest call
         rows.append([name, precision, f"{states:,}", f"{best * 1e3:.1f}", f"{timings['features'] * 1e3:.1f}",
                      f"{timings['network'] * 1e3:.1f}", ok(best * 1e3 <= TARGET_MS) if family == "narrow2d" else "-"])
     return rows

@@ -10,18 +10,21 @@ orientation (cos θ, sin θ for SE(2); the quaternion with qw >= 0 for SE(3)).
 Cells outside the world count as **occupied**: the world's boundary blocks the robot
 exactly as a wall does, so a patch at the edge looks like one next to a wall.
 
-Patches are cut by one gather: each world's grid is padded by ``patch`` occupied cells
-and flattened, and a patch is the flat index of its corner plus a precomputed offset
-table. Many worlds stack into one array, so a training batch drawn from hundreds of
-worlds is one ``take`` with no Python loop per sample.
+Patches are cut by one gather: each world's grid is padded by ``patch`` occupied cells,
+and a strided window view of the padded grids (``sliding_window_view``: the patch
+offsets live in its strides) is indexed with every state's world and corner cell at
+once. Many worlds stack into one array, so a training batch drawn from hundreds of
+worlds is one indexing call with no Python loop per sample. (The view copies the
+patches directly; building an explicit table of N × patch³ flat indices was 5× slower
+in 3D, where it allocates 138 MB for 10⁴ states.)
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
@@ -37,7 +40,7 @@ class WorldInputs:
     spec: FeatureSpec
     #: ``float[W, d, 2]`` bounds of each world.
     bounds: NDArray[np.float64]
-    #: ``uint8[W, prod(padded shape)]`` flattened padded grids (local features).
+    #: ``uint8[W, *padded shape]`` grids padded with ``patch`` occupied cells (local features).
     padded: NDArray[np.uint8] | None = None
     #: ``float32[W, exact_size]`` exact vectors (exact features).
     exact: NDArray[np.float32] | None = None
@@ -65,18 +68,6 @@ def _pad(grid: NDArray[np.bool_] | NDArray[np.uint8], patch: int) -> NDArray[np.
     return np.pad(np.asarray(grid, dtype=np.uint8), patch, mode="constant", constant_values=1)
 
 
-def patch_offsets(spec: FeatureSpec) -> NDArray[np.intp]:
-    """Flat offsets, in the padded grid, of a patch's cells from its corner cell."""
-    return _patch_offsets(spec.grid_cells, spec.patch, spec.dim)
-
-
-@functools.lru_cache(maxsize=16)
-def _patch_offsets(cells: int, patch: int, dim: int) -> NDArray[np.intp]:
-    strides = (cells + 2 * patch) ** np.arange(dim - 1, -1, -1)
-    grids = np.meshgrid(*[np.arange(patch)] * dim, indexing="ij")
-    return sum(g.ravel() * s for g, s in zip(grids, strides)).astype(np.intp)
-
-
 def check_world(spec: FeatureSpec, world: World) -> None:
     """Refuse a world these features cannot describe."""
     if world.dim != spec.dim:
@@ -98,7 +89,7 @@ def world_inputs(spec: FeatureSpec, world: World) -> WorldInputs:
     if spec.kind == "exact":
         return WorldInputs(spec, bounds, exact=np.asarray(world.exact, dtype=np.float32)[None])  # type: ignore[attr-defined]
     grid = coarse_grid(world, spec.grid_cells)
-    return WorldInputs(spec, bounds, padded=_pad(grid, spec.patch).reshape(1, -1))
+    return WorldInputs(spec, bounds, padded=_pad(grid, spec.patch)[None])
 
 
 def stacked_inputs(
@@ -114,7 +105,7 @@ def stacked_inputs(
     if grids is None or grids.shape[1:] != want:
         got = None if grids is None else grids.shape[1:]
         raise CprmInputError(f"the dataset's grids have shape {got}; the preset expects {want}")
-    padded = np.stack([_pad(g, spec.patch).ravel() for g in grids])
+    padded = np.stack([_pad(g, spec.patch) for g in grids])
     return WorldInputs(spec, bounds, padded=padded)
 
 
@@ -153,9 +144,10 @@ def compute_features(
     u = (pos - lo) / (hi - lo) * cells
     cell = np.clip(np.floor(u).astype(np.intp), 0, cells - 1)
     offset = u - cell - 0.5
-    side = cells + 2 * spec.patch
-    strides = side ** np.arange(spec.dim - 1, -1, -1)
-    corner = ((cell - spec.patch // 2 + spec.patch) * strides).sum(axis=1)
-    flat = corner[:, None] + patch_offsets(spec)[None, :]
-    patch = inputs.padded[w[:, None], flat]
-    return np.hstack([patch.astype(np.float32), offset.astype(np.float32), orient.astype(np.float32)])
+    corner = cell - spec.patch // 2 + spec.patch  # in padded-grid cells
+    windows = sliding_window_view(inputs.padded, (spec.patch,) * spec.dim, axis=tuple(range(1, spec.dim + 1)))
+    out = np.empty((len(x), spec.size), dtype=np.float32)
+    out[:, : spec.patch_size] = windows[(w, *corner.T)].reshape(len(x), -1)
+    out[:, spec.patch_size : spec.patch_size + spec.dim] = offset
+    out[:, spec.patch_size + spec.dim :] = orient
+    return out
