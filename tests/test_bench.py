@@ -80,7 +80,8 @@ def test_small_benchmark_end_to_end(bench_preset: Path, tmp_path: Path, capsys: 
     assert runs and all(r["valid"] for r in runs if r["success"])
     for png in ("success_vs_time.png", "cost_vs_time.png", "example.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
-    assert "| uniform" in stdout or "uniform" in (out / "headline.md").read_text()
+    headline = (out / "headline.md").read_text()
+    assert headline.startswith("| method |") and "| critical |" in headline and "| critical |" in stdout
     # plot-bench redraws from results.json alone.
     code, stdout, err = run(["plot-bench", out, "--out", tmp_path / "plots"], capsys)
     assert code == 0, err
@@ -141,6 +142,8 @@ def test_worlds_folder(tmp_path: Path, bench_preset: Path, capsys: pytest.Captur
     "extra, message",
     [
         (["--methods", "uniform,magic"], "unknown method 'magic'"),
+        (["--methods", "uniform,uniform"], "method 'uniform' is listed twice"),
+        (["--n", "1,20"], "--n '1,20' must be ascending integers >= 2"),
         (["--worlds", "EMPTY"], "no .json world files"),
         (["--worlds", "BROKEN"], "broken.json"),
         (["--preset", "nosuch"], "unknown bench preset 'nosuch'"),
@@ -174,6 +177,19 @@ def test_budget_below_lambda_log_n_exits_2(tmp_path: Path, bench_preset: Path,
     assert code == 2 and "n=20 must exceed λ·log n" in err and "Traceback" not in err
 
 
+def test_problems_are_checked_before_any_timed_run(tmp_path: Path, bench_preset: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / "worlds"
+    folder.mkdir()
+    save_world(generate_world("narrow2d", 1), folder / "a.json")
+    save_world(generate_world("narrow3d", 1), folder / "b.json")
+    out = tmp_path / "o"
+    code, stdout, err = run(["bench", "--preset", bench_preset, "--out", out, "--worlds", folder,
+                             "--methods", "uniform,critical"], capsys)
+    assert code == 2 and "b.json query 0: the model takes 2D worlds" in err
+    assert "done in" not in stdout and not (out / "results.json").exists()
+
+
 def test_model_that_does_not_fit_the_family_exits_2(tmp_path: Path, bench_preset: Path,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     text = bench_preset.read_text().replace('family = "narrow2d"', 'family = "narrow3d"')
@@ -193,6 +209,15 @@ def test_missing_ompl_is_skipped_with_a_message(monkeypatch: pytest.MonkeyPatch,
     assert code == 0, err
     assert "skipping ompl-prm" in out and "pip install" in out
     assert set(json.loads((tmp_path / "o" / "results.json").read_text())["methods"]) == {"uniform"}
+
+
+def test_bench_preset_fields_are_checked(tmp_path: Path) -> None:
+    from cprm.bench import BenchPreset
+
+    with pytest.raises(CprmInputError, match=r"\[example\] needs integers"):
+        BenchPreset(name="x", family="narrow2d", example={"critical_n": 20}).check("x")
+    with pytest.raises(CprmInputError, match="problems must be an integer"):
+        BenchPreset(name="x", family="narrow2d", problems="many").check("x")  # type: ignore[arg-type]
 
 
 def test_shipped_bench_presets_load() -> None:

@@ -123,6 +123,29 @@ def test_model_must_fit_the_world() -> None:
         CriticalPRM(CollisionChecker.point_robot(world3), model2)
 
 
+def test_timings_include_prediction(setup: tuple) -> None:
+    import time
+
+    world, checker, _ = setup
+
+    class SlowModel(FixedModel):
+        def predict(self, world, states, inputs=None, timings=None):  # type: ignore[override]
+            time.sleep(0.05)
+            return super().predict(world, states, inputs, timings)
+
+    slow = SlowModel.untrained(load_preset("narrow2d-local"))
+    r = CriticalPRM(checker, slow, CriticalConfig(n=50, seed=0)).plan(world.queries[0].start, world.queries[0].goal)
+    assert r.timings["predict"] >= 0.05 and r.timings["total"] >= r.timings["predict"] + r.timings["connect"]
+
+
+def test_preset_critical_radius_bounds_the_critical_links(setup: tuple) -> None:
+    _, checker, model = setup
+    model.preset.planner.critical_radius = 0.3
+    planner = CriticalPRM(checker, model, CriticalConfig(n=200, seed=1)).build()
+    _, _, w = planner.roadmap_.edges()
+    assert w.max() <= 0.3 + 1e-12
+
+
 @pytest.mark.parametrize("field, value", [("n", 1), ("gamma", 0.5), ("lam", 0.0), ("critical_connection", "all"),
                                           ("critical_radius", -1.0)])
 def test_bad_config(field: str, value: object) -> None:

@@ -81,11 +81,14 @@ def local_spec(**kw: object) -> FeatureSpec:
 
 def test_patch_next_to_a_known_wall() -> None:
     spec = local_spec()
-    # State in cell (40, 20): the patch spans cells 35..44 in x and 15..24 in y. The wall
-    # covers cell centres x in [0.45, 0.55] -> cells 45..54, outside; y < 0.4 only.
-    f = compute_features(world_inputs(spec, WALL), np.array([[0.405, 0.205]]))
+    # State in cell (41, 20): the patch spans cells 36..45 in x and 15..24 in y. The wall
+    # covers cell centres x in [0.45, 0.55] (cells 45..54) below y = 0.4, so only the
+    # patch's last column is wall; a patch shifted by one cell either way would differ.
+    f = compute_features(world_inputs(spec, WALL), np.array([[0.415, 0.205]]))
     patch = f[0, :100].reshape(10, 10)
-    assert not patch.any()
+    expected = np.zeros((10, 10))
+    expected[9, :] = 1
+    np.testing.assert_array_equal(patch, expected)
     # In cell (42, 50) (x = 0.425, in the gap's row): cells 45..46 of x are wall for y
     # outside the gap; the gap rows 40..59 are free.
     f = compute_features(world_inputs(spec, WALL), np.array([[0.425, 0.385]]))
@@ -251,6 +254,8 @@ def test_shipped_models_load_and_predict() -> None:
     assert {"narrow2d-local", "narrow2d-exact", "narrow3d-local"} <= names
     for name in names:
         model = load_model(name)
+        # A shipped model was trained from the shipped preset of its name (retrain after editing one).
+        assert model.preset.to_dict() == load_preset(name).to_dict()
         world = generate_world(model.preset.family, seed=123)
         x = np.random.default_rng(0).random((20, model.spec.dim))
         pred = model.predict(world, x)
@@ -329,6 +334,13 @@ def test_ranking_metrics_known_answers() -> None:
     assert auc(pred, crit) == pytest.approx(5 / 6)
     d = box_distance(WALL, np.array([[0.5, 0.5], [0.3, 0.2], [0.5, 0.1]]))
     np.testing.assert_allclose(d, [0.1, 0.15, 0.0])
+
+
+def test_undefined_metrics_become_null_in_json() -> None:
+    from cprm.evaluation import RankingScores
+
+    row = RankingScores("m", float("nan"), 0.5, float("nan"), 3, 0).to_dict()
+    assert row["spearman"] is None and row["auc"] is None and row["precision_at_k"] == 0.5
 
 
 def test_evaluate_reports_model_baseline_and_random(toy_data: Path, toy_model: tuple) -> None:

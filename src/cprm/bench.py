@@ -39,11 +39,13 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
+from cprm.atomic import atomic_write_text, make_output_dir
 from cprm.bench_stats import RunRecord, aggregate, headline_table, summarize
 from cprm.collision import CollisionChecker
 from cprm.critical_prm import CriticalConfig, CriticalPRM, critical_count
 from cprm.dataset import LabelJob, world_seeds
 from cprm.errors import CprmInputError
+from cprm.features import check_world
 from cprm.hybrid import HybridConfig, HybridPRM
 from cprm.model import CriticalityModel, load_model
 from cprm.planners import PRMConfig, UniformPRM
@@ -77,19 +79,25 @@ class BenchPreset:
     example: dict[str, int] = field(default_factory=lambda: {"critical_n": 20, "uniform_n": 1000})
 
     def check(self, source: str) -> None:
-        if self.problems < 1:
-            raise CprmInputError(f"{source}: problems must be >= 1, got {self.problems}")
+        if not _is_int(self.problems) or self.problems < 1:
+            raise CprmInputError(f"{source}: problems must be an integer >= 1, got {self.problems!r}")
+        if not isinstance(self.stop_at, (int, float)) or not 0 < self.stop_at <= 1:
+            raise CprmInputError(f"{source}: stop_at must lie in (0, 1], got {self.stop_at!r}")
+        if set(self.example) != {"critical_n", "uniform_n"} or not all(_is_int(v) and v >= 2 for v in self.example.values()):
+            raise CprmInputError(f"{source}: [example] needs integers critical_n and uniform_n >= 2, got {self.example}")
         bad = sorted(set(self.sweeps) - set(ROADMAP_METHODS))
         if bad:
             raise CprmInputError(f"{source}: unknown method {bad[0]!r} in [sweeps] (known: {', '.join(ROADMAP_METHODS)})")
         for method, values in self.sweeps.items():
-            if not values or any(not isinstance(v, int) or v < 1 for v in values) or sorted(values) != values:
-                raise CprmInputError(f"{source}: sweeps.{method} must be ascending positive integers, got {values}")
+            if not values or any(not _is_int(v) or v < 2 for v in values) or sorted(values) != values:
+                raise CprmInputError(f"{source}: sweeps.{method} must be ascending integers >= 2, got {values}")
         b = self.ompl_budgets
-        if not b or any(not v > 0 for v in b) or sorted(b) != b:
+        if not b or any(not isinstance(v, (int, float)) or not v > 0 for v in b) or sorted(b) != b:
             raise CprmInputError(f"{source}: ompl_budgets must be ascending positive seconds, got {b}")
-        if not 0 < self.stop_at <= 1:
-            raise CprmInputError(f"{source}: stop_at must lie in (0, 1], got {self.stop_at}")
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def bench_preset_names() -> list[str]:
@@ -141,7 +149,10 @@ def training_world_seeds(models: list[CriticalityModel]) -> set[int]:
         config = m.info.get("dataset")
         if not config:
             continue
-        job = LabelJob(**config)
+        try:
+            job = LabelJob(**config)
+        except TypeError as exc:
+            raise CprmInputError(f"model {m.name}: its training-dataset record is not a label job this cprm reads ({exc})") from None
         if job.world_files is None:
             seeds.update(world_seeds(job, i)[0] for i in range(job.n_worlds))
     return seeds
@@ -210,9 +221,14 @@ def roadmap_runner(method: str, models: dict[str, CriticalityModel]) -> Callable
 
 
 def _check_methods(methods: list[str], preset: BenchPreset) -> list[str]:
+    if not methods:
+        raise CprmInputError("no methods to benchmark")
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}")
+    repeated = sorted({m for m in methods if methods.count(m) > 1})
+    if repeated:
+        raise CprmInputError(f"method {repeated[0]!r} is listed twice")
     missing = [m for m in methods if m in ROADMAP_METHODS and m not in preset.sweeps]
     if missing:
         raise CprmInputError(f"bench preset {preset.name} has no sweep for method {missing[0]!r}")
@@ -255,6 +271,8 @@ def run_benchmark(
             skipped[m] = OMPL_MISSING
             progress(f"skipping {m}: {OMPL_MISSING}")
         methods = [m for m in methods if m not in OMPL_METHODS]
+        if not methods:
+            raise CprmInputError(f"nothing left to benchmark: {OMPL_MISSING}")
     loaded: dict[str, CriticalityModel] = {}
     for name in {preset.models[m] for m in methods if m in LEARNED}:
         loaded[name] = load_model(name)
@@ -265,21 +283,17 @@ def run_benchmark(
         probs = held_out_problems(preset.family, problems or preset.problems, seed, preset.params,
                                   training_world_seeds(list(models.values())))
     sweeps = {m: list(sweep_override or preset.sweeps[m]) for m in methods if m in ROADMAP_METHODS}
-    for m, values in sweeps.items():
-        if m in models:
-            lam = models[m].preset.planner.lam
-            for n in values:
-                critical_count(n, lam)  # refuses n <= λ·log n before any work
-    out_dir.mkdir(parents=True, exist_ok=True)
+    checkers = _check_problems(probs, models, sweeps, preset)
+    make_output_dir(out_dir)
     torch_threads = torch.get_num_threads()
     torch.set_num_threads(1)
     records: list[RunRecord] = []
     runs: list[dict[str, Any]] = []
     ompl_runs: dict[str, list[dict[str, Any]]] = {}
-    checkers = [CollisionChecker.point_robot(p.world) for p in probs]
     t_bench = time.perf_counter()
     try:
-        for mi, method in enumerate(methods):
+        for method in methods:
+            mi = METHODS.index(method)  # a method's run seeds do not depend on which others run
             t_method = time.perf_counter()
             if method in OMPL_METHODS:
                 _run_ompl(method, mi, probs, checkers, preset.ompl_budgets, seed, records, runs, ompl_runs)
@@ -317,12 +331,34 @@ def run_benchmark(
                                     setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
     files += plot_benchmark(results, out_dir)
     table = headline_table(results, summary)
-    (out_dir / "headline.md").write_text(table + "\n")
+    atomic_write_text(out_dir / "headline.md", table + "\n")
     files.append(out_dir / "headline.md")
     invalid = sum(1 for r in runs if r["success"] and not r["valid"])
     if invalid:
         progress(f"warning: {invalid} returned paths failed independent validation (see runs.json)")
     return BenchResult(results, summary, runs, skipped, files, table)
+
+
+def _check_problems(probs: list[Problem], models: dict[str, CriticalityModel], sweeps: dict[str, list[int]],
+                    preset: BenchPreset) -> list[CollisionChecker]:
+    """Refuse, before any timed run, what some run would refuse later: a model that does
+    not fit a world, a stored query in collision, a budget n <= λ·log n."""
+    checkers = []
+    for p in probs:
+        try:
+            checker = CollisionChecker.point_robot(p.world)
+            checker.require_valid(p.start, "start")
+            checker.require_valid(p.goal, "goal")
+            for model in models.values():
+                check_world(model.spec, p.world)
+        except CprmInputError as exc:
+            raise CprmInputError(f"{p.label}: {exc}") from None
+        checkers.append(checker)
+    for m, values in sweeps.items():
+        if m in models:
+            for n in values + [preset.example["critical_n"]]:
+                critical_count(n, models[m].preset.planner.lam)
+    return checkers
 
 
 def _record(method: str, sweep: float, k: int, o: Outcome, prob: Problem, checker: CollisionChecker,
@@ -360,8 +396,6 @@ def _run_ompl(method: str, mi: int, probs: list[Problem], checkers: list[Collisi
 
 
 def _write_json(path: Path, data: Any) -> Path:
-    from cprm.atomic import atomic_write_text
-
     atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
     return path
 

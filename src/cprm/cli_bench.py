@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from cprm.atomic import atomic_write_text
 from cprm.cli import cli
 from cprm.errors import CprmInputError
 
@@ -18,8 +19,8 @@ def _int_list(text: str | None, what: str) -> list[int] | None:
         values = [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise CprmInputError(f"{what} {text!r} must be comma-separated integers, e.g. 20,50,100") from None
-    if not values or any(v < 1 for v in values) or sorted(values) != values:
-        raise CprmInputError(f"{what} {text!r} must be ascending positive integers")
+    if not values or any(v < 2 for v in values) or sorted(values) != values:
+        raise CprmInputError(f"{what} {text!r} must be ascending integers >= 2")
     return values
 
 
@@ -47,7 +48,7 @@ def _report(folders: list[tuple[str, Path]], command: str, out: Path) -> Path:
                 lines.append(f"![{png}]({(rel / png).as_posix()})")
         lines.append("")
     path = out / "report.md"
-    path.write_text("\n".join(lines))
+    atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 
 

@@ -26,6 +26,7 @@ nothing on short ones (VAMP's rake, in numpy).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -95,6 +96,17 @@ def rake_levels(rake: int) -> NDArray[np.intp]:
     return bits - trailing
 
 
+@functools.lru_cache(maxsize=256)
+def bisection_rounds(width: int, rake: int) -> list[NDArray[np.intp]]:
+    """Interior slots ``1..width-1`` grouped into the raked-bisection rounds.
+
+    Shared by every checker, so a benchmark's first planner does not pay for them.
+    """
+    slots = np.arange(1, width)
+    level = rake_levels(rake)[(slots - width // 2) % rake]
+    return [slots[level == v] for v in np.unique(level)]
+
+
 @dataclass
 class CollisionChecker:
     """Checks states and motions of ``robot`` in ``world`` over ``space``."""
@@ -128,8 +140,6 @@ class CollisionChecker:
         if self.config.sweep == "conservative":
             lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
             self.sweep_margin = 0.5 * self.config.resolution * lipschitz
-        self._level_of_phase = rake_levels(self.config.rake)
-        self._round_cache: dict[int, list[NDArray[np.intp]]] = {}
 
     @classmethod
     def point_robot(cls, world: World, config: CollisionConfig | None = None) -> "CollisionChecker":
@@ -189,12 +199,7 @@ class CollisionChecker:
 
     # -- motions -------------------------------------------------------------------
     def _rounds(self, width: int) -> list[NDArray[np.intp]]:
-        """Interior slots ``1..width-1`` grouped into the raked-bisection rounds."""
-        if width not in self._round_cache:
-            slots = np.arange(1, width)
-            level = self._level_of_phase[(slots - width // 2) % self.config.rake]
-            self._round_cache[width] = [slots[level == v] for v in np.unique(level)]
-        return self._round_cache[width]
+        return bisection_rounds(width, self.config.rake)
 
     def segment_counts(self, lengths: FloatArray) -> NDArray[np.intp]:
         """Number of equal segments motions of these lengths are split into."""

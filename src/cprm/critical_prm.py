@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -60,7 +60,8 @@ class CriticalConfig:
     critical_connection: Literal["global", "local"] = "global"
     #: A large constant radius for the critical links instead of all states.
     critical_radius: float | None = None
-    roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
+    #: ``None`` = PRM* with the preset's ``gamma_multiplier``.
+    roadmap: RoadmapConfig | None = None
     query_connection: Literal["radius", "global"] = "global"
 
     def __post_init__(self) -> None:
@@ -111,6 +112,8 @@ class CriticalPRM:
         self.gamma = self.config.gamma if self.config.gamma is not None else preset.gamma
         self.lam = self.config.lam if self.config.lam is not None else preset.lam
         self.n_critical = critical_count(self.config.n, self.lam)
+        self.roadmap_config = self.config.roadmap or RoadmapConfig(gamma_multiplier=preset.gamma_multiplier)
+        self.critical_radius = self.config.critical_radius if self.config.critical_radius is not None else preset.critical_radius
         self.name = name or ("critical" if self.config.critical_connection == "global" else "critical-local")
         self.roadmap_: Roadmap | None = None
         self.build_: BuildInfo | None = None
@@ -121,7 +124,7 @@ class CriticalPRM:
 
     def build(self) -> "CriticalPRM":
         """Algorithm 1, lines 1–6: sample, predict, draw, connect."""
-        cfg, rcfg = self.config, self.config.roadmap
+        cfg, rcfg = self.config, self.roadmap_config
         space = self.checker.space
         rng = np.random.default_rng(cfg.seed)
         sampler = UniformSampler(self.checker)
@@ -145,7 +148,7 @@ class CriticalPRM:
         roadmap.connect_radius(radius)
         critical = np.arange(self.n_critical, dtype=np.intp)
         if cfg.critical_connection == "global":
-            roadmap.connect_subset(critical, radius=cfg.critical_radius)
+            roadmap.connect_subset(critical, radius=self.critical_radius)
         t4 = time.perf_counter()
         self.roadmap_, self.critical_, self.critical_scores_ = roadmap, critical, scores[chosen]
         timings = {

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from cprm.dataset import LabelJob, run_label_job, MANIFEST
+from cprm.dataset import LabelJob, run_label_job
 from cprm.evaluation import RankingScores, evaluate, held_out_worlds
 from cprm.preset import Preset, load_preset
 from cprm.training import TrainReport, load_labelled_states, train_model
@@ -41,9 +41,9 @@ def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
 
 
 def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:
-    """Label ``job`` into ``folder`` unless it is already complete (resumes otherwise)."""
-    if not (folder / MANIFEST).exists() or len(list(folder.glob("shard-*.npz"))) < job.n_shards:
-        run_label_job(job, folder, progress=progress)
+    """Label ``job`` into ``folder``: a finished dataset of the same job is reused, a
+    partial one resumed, and one made by other arguments or code refused."""
+    run_label_job(job, folder, progress=progress)
     return folder
 
 

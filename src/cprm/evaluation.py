@@ -17,6 +17,7 @@ narrow passages are near walls, so a model must beat it to have learned more tha
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -64,7 +65,8 @@ class RankingScores:
     worlds_with_critical: int
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """JSON-ready: a metric no world could define (NaN) becomes ``None``."""
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
 
 
 def _score(name: str, rankings: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> RankingScores:
@@ -100,7 +102,7 @@ def evaluate(model: CriticalityModel, worlds: list[LabelledWorld],
     baselines = baselines if baselines is not None else {
         "nearest-obstacle": lambda lw: -box_distance(lw.world, lw.states),
     }
-    rows = [_score(model.name, [(model.predict(lw.world, lw.states), lw.scores) for lw in worlds])]
+    rows = [_score(model.name, [(model.predict(lw.world, lw.states, log=True), lw.scores) for lw in worlds])]
     for name, rank in baselines.items():
         rows.append(_score(name, [(rank(lw), lw.scores) for lw in worlds]))
     rows.append(_score("random", [(rng.random(len(lw.scores)), lw.scores) for lw in worlds]))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import io
+import re
 import time
 from importlib import resources
 from pathlib import Path
@@ -95,10 +96,13 @@ class CriticalityModel:
         states: NDArray[np.float64],
         inputs: WorldInputs | None = None,
         timings: dict[str, float] | None = None,
+        log: bool = False,
     ) -> NDArray[np.float64]:
         """Criticality (>= 0, in label units) of each state; fills ``timings`` if given.
 
         Pass ``inputs`` from :meth:`condition` to reuse a world's grid across calls.
+        ``log=True`` returns the network's raw output, log(1 + criticality), unclamped
+        (ranking on it keeps the order that clamping at 0 would tie).
         """
         t0 = time.perf_counter()
         inputs = inputs or self.condition(world)
@@ -109,6 +113,8 @@ class CriticalityModel:
         if timings is not None:
             timings["features"] = t1 - t0
             timings["network"] = t2 - t1
+        if log:
+            return raw.astype(np.float64)
         return np.maximum(np.expm1(raw.astype(np.float64)), 0.0)
 
     # -- checkpoints ---------------------------------------------------------------
@@ -154,9 +160,17 @@ def _from_checkpoint(data: Any, source: str) -> CriticalityModel:
     try:
         network.load_state_dict(weights)
     except RuntimeError as exc:
-        first = str(exc).strip().splitlines()[0]
-        raise CprmInputError(f"{source}: weights do not fit the preset's network: {first}") from None
+        raise CprmInputError(f"{source}: weights do not fit the preset's network: {_one_line(exc)}") from None
     return CriticalityModel(preset, network, data.get("info") or {})
+
+
+def _one_line(exc: BaseException, limit: int = 400) -> str:
+    """torch's messages span lines (and colour codes); the CLI prints one line."""
+    text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    keep = [ln for ln in lines if "WeightsUnpickler error" in ln or "size mismatch" in ln or "Missing key" in ln]
+    joined = "; ".join((keep or lines)[:3])
+    return joined if len(joined) <= limit else joined[: limit - 3] + "..."
 
 
 def shipped_models() -> list[str]:
@@ -180,7 +194,7 @@ def load_model(name_or_path: str | Path, device: str = "cpu", precision: str = "
     try:
         data = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for a corrupt or foreign file
-        raise CprmInputError(f"{source}: cannot read the checkpoint ({type(exc).__name__}: {exc})") from None
+        raise CprmInputError(f"{source}: cannot read the checkpoint ({type(exc).__name__}: {_one_line(exc)})") from None
     model = _from_checkpoint(data, source)
     model.network.to(device)
     model.set_precision(precision)

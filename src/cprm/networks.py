@@ -19,6 +19,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from cprm.errors import CprmInputError
 from cprm.preset import FeatureSpec, NetworkConfig
 
 
@@ -61,7 +62,7 @@ class ConvNet(nn.Module):
                 layers.append(pool(p))
                 side //= p
             if side < 1:
-                raise ValueError(f"network: convolutions shrink the {features.patch}-cell patch below one cell")
+                raise CprmInputError(f"network: convolutions shrink the {features.patch}-cell patch below one cell")
         self.conv = nn.Sequential(*layers)
         flat = channels * side**features.dim
         self.head = _mlp([flat + features.vector_size, *config.hidden, 1], config.dropout)

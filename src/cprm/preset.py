@@ -25,6 +25,10 @@ from cprm.errors import CprmInputError
 ORIENTATIONS = ("none", "se2", "se3")
 
 
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
 @dataclass
 class FeatureSpec:
     """What the network sees of a state and its world."""
@@ -47,6 +51,9 @@ class FeatureSpec:
     def check(self, where: str = "features") -> None:
         if self.kind not in ("exact", "local"):
             raise CprmInputError(f"{where}.kind must be 'exact' or 'local', got {self.kind!r}")
+        for name in ("grid_cells", "patch", "exact_size"):
+            if not _is_int(getattr(self, name)):
+                raise CprmInputError(f"{where}.{name} must be an integer, got {getattr(self, name)!r}")
         if self.dim not in (2, 3):
             raise CprmInputError(f"{where}.dim must be 2 or 3, got {self.dim!r}")
         if self.orientation not in ORIENTATIONS:
@@ -97,8 +104,9 @@ class NetworkConfig:
     def check(self, features: FeatureSpec, where: str = "network") -> None:
         if self.type not in ("mlp", "conv"):
             raise CprmInputError(f"{where}.type must be 'mlp' or 'conv', got {self.type!r}")
-        if any(not isinstance(h, int) or h < 1 for h in self.hidden):
-            raise CprmInputError(f"{where}.hidden must be positive integers, got {self.hidden}")
+        for name in ("hidden", "channels", "kernels", "pools"):
+            if any(not _is_int(v) or v < 1 for v in getattr(self, name)):
+                raise CprmInputError(f"{where}.{name} must be positive integers, got {getattr(self, name)}")
         if not 0 <= self.dropout < 1:
             raise CprmInputError(f"{where}.dropout must lie in [0, 1), got {self.dropout}")
         if self.type == "conv":
@@ -118,9 +126,11 @@ class PlannerPreset:
     gamma: float = 10.0
     #: λ: λ·log n critical states are drawn.
     lam: float = 2.0
-    #: Connection radius of the critical states (``None`` = all states).
+    #: Connection radius of the critical states (``None`` = all states); a planner
+    #: config's own ``critical_radius`` overrides it.
     critical_radius: float | None = None
-    #: PRM* radius multiplier for the uniform states.
+    #: PRM* radius multiplier of the uniform states (unless the planner config gives a
+    #: ``RoadmapConfig``).
     gamma_multiplier: float = 1.1
 
 
@@ -153,8 +163,8 @@ class TrainConfig:
 
     def check(self, where: str = "training") -> None:
         for name in ("epochs", "batch_size", "patience"):
-            if getattr(self, name) < 1:
-                raise CprmInputError(f"{where}.{name} must be >= 1, got {getattr(self, name)}")
+            if not _is_int(getattr(self, name)) or getattr(self, name) < 1:
+                raise CprmInputError(f"{where}.{name} must be an integer >= 1, got {getattr(self, name)!r}")
         if self.batch_size % 2:
             raise CprmInputError(f"{where}.batch_size must be even (half critical, half not), got {self.batch_size}")
         if not self.lr > 0:

@@ -38,8 +38,6 @@ class LabelledStates:
     #: Index of each state's world in ``inputs`` (and in ``world_ids``).
     world: NDArray[np.intp]
     scores: NDArray[np.float64]
-    world_ids: NDArray[np.int64]
-    world_seeds: NDArray[np.int64]
     config: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -55,13 +53,11 @@ def load_labelled_states(data: str | Path, preset: Preset) -> LabelledStates:
     folder = Path(data)
     manifest = read_manifest(folder)
     spec = preset.features
-    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("states", "scores", "counts", "ids", "seeds", "bounds", "grid", "exact")}
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("states", "scores", "counts", "bounds", "grid", "exact")}
     for arrays in iter_shards(folder):
         parts["states"].append(arrays["states"])
         parts["scores"].append(arrays["scores"])
         parts["counts"].append(np.diff(arrays["offsets"]))
-        parts["ids"].append(arrays["world_ids"])
-        parts["seeds"].append(arrays["world_seeds"])
         parts["bounds"].append(arrays["bounds"])
         parts["grid"].append(arrays["grid"])
         parts["exact"].append(arrays["exact"])
@@ -88,8 +84,6 @@ def load_labelled_states(data: str | Path, preset: Preset) -> LabelledStates:
         states=states,
         world=np.repeat(np.arange(len(counts)), counts),
         scores=np.concatenate(parts["scores"]),
-        world_ids=np.concatenate(parts["ids"]),
-        world_seeds=np.concatenate(parts["seeds"]),
         config=manifest["config"],
     )
 
@@ -192,6 +186,8 @@ def train_model(
                 float(torch.nn.functional.mse_loss(network(val_x[i : i + 8192]), val_y[i : i + 8192], reduction="sum"))
                 for i in range(0, len(val_x), 8192)
             ) / len(val_x)
+        if not math.isfinite(val_loss):
+            raise CprmInputError(f"training diverged at epoch {epoch} (validation loss {val_loss}); lower training.lr")
         history.append({"epoch": epoch, "train_loss": total / n_batches, "val_loss": val_loss})
         if val_loss < best_loss:
             best_loss, best_epoch = val_loss, epoch
