@@ -353,12 +353,13 @@ def test_evaluate_reports_model_baseline_and_random(toy_data: Path, toy_model: t
     assert rows[1].auc > rows[2].auc
 
 
-def test_bfloat16_inference_agrees_with_float32() -> None:
-    model = load_model("narrow2d-local", precision="float32")
-    fast = load_model("narrow2d-local", precision="bfloat16")
+@pytest.mark.parametrize("name", ["narrow2d-local", "narrow3d-local"])
+def test_bfloat16_inference_agrees_with_float32(name: str) -> None:
+    model = load_model(name, precision="float32")
+    fast = load_model(name, precision="bfloat16")  # channels-last convolutions for the 3D net
     assert (model.precision, fast.precision) == ("float32", "bfloat16")
-    world = generate_world("narrow2d", seed=9)
-    x = np.random.default_rng(1).random((500, 2))
+    world = generate_world(model.preset.family, seed=9)
+    x = np.random.default_rng(1).random((500, model.spec.dim))
     a, b = np.log1p(model.predict(world, x)), np.log1p(fast.predict(world, x))
     assert np.corrcoef(a, b)[0, 1] > 0.999
     assert np.abs(a - b).max() < 0.5

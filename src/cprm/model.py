@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
 from cprm.features import WorldInputs, compute_features, world_inputs
-from cprm.networks import build_network
+from cprm.networks import ConvNet, build_network
 from cprm.preset import Preset
 from cprm.worlds.base import World
 
@@ -65,6 +65,10 @@ class CriticalityModel:
         use_bf16 = precision == "bfloat16" or (precision == "auto" and on_cpu and bfloat16_is_fast())
         self.precision = "bfloat16" if use_bf16 else "float32"
         self._inference = copy.deepcopy(self.network).to(torch.bfloat16).eval() if use_bf16 else self.network
+        if use_bf16 and isinstance(self._inference, ConvNet):
+            fmt = torch.channels_last if self.spec.dim == 2 else torch.channels_last_3d
+            self._inference.conv.to(memory_format=fmt)
+            self._inference.memory_format = fmt
 
     @classmethod
     def untrained(cls, preset: Preset, seed: int = 0) -> "CriticalityModel":
