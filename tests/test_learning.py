@@ -365,3 +365,14 @@ def test_bfloat16_inference_agrees_with_float32(name: str) -> None:
     assert np.abs(a - b).max() < 0.5
     with pytest.raises(CprmInputError, match="precision must be"):
         model.set_precision("float8")
+
+
+def test_default_datasets_are_reused_or_refused(toy_data: Path) -> None:
+    from cprm.defaults import ensure_dataset
+
+    job = LabelJob(family="narrow2d", worlds=8, n=400, seed=5, shard_size=4)
+    before = {p: p.stat().st_mtime_ns for p in toy_data.glob("shard-*.npz")}
+    assert ensure_dataset(job, toy_data, progress=False) == toy_data
+    assert {p: p.stat().st_mtime_ns for p in toy_data.glob("shard-*.npz")} == before  # reused, not relabelled
+    with pytest.raises(CprmInputError, match="holds a different dataset .*n was 400, now 300"):
+        ensure_dataset(LabelJob(family="narrow2d", worlds=8, n=300, seed=5, shard_size=4), toy_data, progress=False)

@@ -312,11 +312,11 @@ def read_manifest(out: Path) -> dict[str, Any]:
     return manifest
 
 
-def _first_difference(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> str | None:
+def first_difference(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> str | None:
     for key in sorted(set(old) | set(new)):
         a, b = old.get(key), new.get(key)
         if isinstance(a, dict) and isinstance(b, dict):
-            diff = _first_difference(a, b, f"{prefix}{key}.")
+            diff = first_difference(a, b, f"{prefix}{key}.")
             if diff:
                 return diff
         elif a != b:
@@ -332,7 +332,7 @@ def prepare_output(out: Path, job: LabelJob) -> tuple[list[int], bool]:
         raise CprmInputError(f"{out}: exists and is not a folder")
     if out.exists() and (out / MANIFEST).exists():
         old = read_manifest(out)
-        diff = _first_difference({"config": old["config"], "code_version": old["code_version"]},
+        diff = first_difference({"config": old["config"], "code_version": old["code_version"]},
                                  {"config": manifest["config"], "code_version": manifest["code_version"]})
         if diff:
             what = "code" if diff.startswith("code_version") else "arguments"

@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from cprm.dataset import LabelJob, run_label_job
+from cprm.dataset import MANIFEST, LabelJob, first_difference, read_manifest, run_label_job, shard_path
+from cprm.errors import CprmInputError
 from cprm.evaluation import RankingScores, evaluate, held_out_worlds
 from cprm.preset import Preset, load_preset
 from cprm.training import TrainReport, load_labelled_states, train_model
@@ -41,8 +42,16 @@ def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
 
 
 def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:
-    """Label ``job`` into ``folder``: a finished dataset of the same job is reused, a
-    partial one resumed, and one made by other arguments or code refused."""
+    """Label ``job`` into ``folder``. A finished dataset of the same job is reused (even if
+    cprm's code changed since: its labels are what that job made), one of another job is
+    refused, and a partial one is resumed (which refuses other code, as `cprm label` does)."""
+    if (folder / MANIFEST).exists():
+        manifest = read_manifest(folder)
+        differs = first_difference(manifest["config"], job.to_dict())
+        if differs:
+            raise CprmInputError(f"{folder}: holds a different dataset ({differs}); move it away or pass another --data-dir")
+        if all(shard_path(folder, k).exists() for k in range(job.n_shards)):
+            return folder
     run_label_job(job, folder, progress=progress)
     return folder
 
