@@ -11,7 +11,8 @@ success and cost are recorded; :mod:`cprm.bench_stats` turns the runs into
   from a stream of their own (``SeedSequence([TEST_STREAM, seed])``); any seed that
   generated a training world of a model in use is skipped, so no test world was seen
   in training. ``worlds=DIR`` uses the box-world files there and all their queries.
-* **Comparable times.** Runs are single-threaded (``torch.set_num_threads(1)``); each
+* **Comparable times.** Runs are single-threaded (``torch.set_num_threads(1)``, and
+  ``threadpoolctl`` limits numpy's and scipy's BLAS/OpenMP pools to one thread); each
   method first solves problem 0 once untimed, so JIT compilation and lazy imports are
   not charged to the first run. The roadmap methods' time is ``timings["total"]`` of
   the plan (sampling, prediction with features, connection, search).
@@ -38,6 +39,7 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
 from cprm.atomic import atomic_write_text, make_output_dir
 from cprm.bench_stats import RunRecord, aggregate, headline_table, summarize
@@ -287,6 +289,7 @@ def run_benchmark(
     make_output_dir(out_dir)
     torch_threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    blas = threadpool_limits(limits=1)  # BLAS/OpenMP pools of numpy and scipy
     records: list[RunRecord] = []
     runs: list[dict[str, Any]] = []
     ompl_runs: dict[str, list[dict[str, Any]]] = {}
@@ -311,6 +314,7 @@ def run_benchmark(
             progress(f"{method:15s} done in {time.perf_counter() - t_method:7.1f} s")
     finally:
         torch.set_num_threads(torch_threads)
+        blas.restore_original_limits()
     results = aggregate(records, len(probs))
     summary = summarize(results)
     files = [_write_json(out_dir / "results.json", results), _write_json(out_dir / "summary.json", summary)]
