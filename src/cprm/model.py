@@ -45,8 +45,8 @@ class CriticalityModel:
     """Predicts criticality ``float[N]`` of states ``float[N, D]`` in a world.
 
     ``precision="auto"`` runs the network in bfloat16 on CPUs that multiply it natively
-    (4–6× faster than float32 for the 2D MLP here; predictions agree to a correlation
-    of 0.9999) and in float32 elsewhere. Weights are always kept in float32.
+    (about 4× faster than float32 for the 2D MLP here, see benchmarks/bench_learning.py;
+    predictions correlate with float32's at better than 0.999) and in float32 elsewhere. Weights are always kept in float32.
     """
 
     def __init__(self, preset: Preset, network: torch.nn.Module, info: dict[str, Any] | None = None,

@@ -65,7 +65,7 @@ class ConvNet(nn.Module):
                 raise CprmInputError(f"network: convolutions shrink the {features.patch}-cell patch below one cell")
         self.conv = nn.Sequential(*layers)
         #: Memory format of the patch batch; inference sets channels-last, which oneDNN
-        #: convolves faster on CPU (1.6x for the 3D net in bfloat16 here).
+        #: convolves faster on CPU (1.4x for the 3D net in bfloat16 here).
         self.memory_format = torch.contiguous_format
         flat = channels * side**features.dim
         self.head = _mlp([flat + features.vector_size, *config.hidden, 1], config.dropout)
