@@ -14,7 +14,6 @@ import pytest
 
 from cprm.bench import held_out_problems, load_bench_preset, problems_from_folder, training_world_seeds
 from cprm.bench_stats import load_run, validate_results, validate_summary
-from cprm.cli import main
 from cprm.dataset import LabelJob, world_seeds
 from cprm.errors import CprmInputError
 from cprm.model import CriticalityModel
@@ -22,15 +21,7 @@ from cprm.ompl_planners import ompl_available
 from cprm.preset import load_preset
 from cprm.worlds import generate_world, save_world
 
-
-def run(argv: list[object], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    try:
-        main([str(a) for a in argv])
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    out, err = capsys.readouterr()
-    return code, out, err
+from cli_runner import run
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,8 @@ import pytest
 from cprm.cli import main
 from cprm.worlds.box_io import load_box_world
 
+from cli_runner import run
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 CPRM = Path(sys.executable).parent / "cprm"
 
@@ -26,17 +28,6 @@ WALL_WORLD = {
     "boxes": [{"min": [0.45, 0.0], "max": [0.55, 0.4]}, {"min": [0.45, 0.6], "max": [0.55, 1.0]}],
     "queries": [{"start": [0.1, 0.5], "goal": [0.9, 0.5]}],
 }
-
-
-def run(argv: list[str], capsys) -> tuple[int, str, str]:
-    """Run the CLI in-process; the exit status is 0 when main returns normally."""
-    try:
-        main([str(a) for a in argv])
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def assert_one_line_error(code: int, err: str, *needles: str) -> None:

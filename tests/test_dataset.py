@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cprm.cli import main
 from cprm.dataset import LabelJob, iter_shards, label_stats, load_labelled_world, run_label_job, shard_path
 from cprm.errors import CprmInputError
 from cprm.worlds import generate_world, save_box_world
+
+from cli_runner import run
 
 CPRM = str(Path(sys.executable).with_name("cprm"))
 SMALL = dict(family="narrow2d", worlds=6, n=150, roots=150, seed=3, shard_size=2)
@@ -33,14 +34,6 @@ def _assert_same_dataset(a: Path, b: Path) -> None:
         assert x.keys() == y.keys()
         for key in x:
             np.testing.assert_array_equal(x[key], y[key], err_msg=key)
-
-
-def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-        raise SystemExit(0)
-    out, err = capsys.readouterr()
-    return int(exc.value.code or 0), out, err
 
 
 def test_serial_and_process_pool_give_identical_datasets(tmp_path: Path) -> None:
@@ -112,11 +105,11 @@ def test_kill_and_resume_matches_an_uninterrupted_run(tmp_path: Path, workers: s
 def test_rerun_resumes_and_different_arguments_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "d"
     base = ["label", "--worlds", "3", "--n", "100", "--shard-size", "2", "--workers", "1", "--out", str(out)]
-    assert _run(base, capsys)[0] == 0
+    assert run(base, capsys)[0] == 0
     before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
-    code, stdout, _ = _run(base, capsys)
+    code, stdout, _ = run(base, capsys)
     assert code == 0 and "0 shards written, 2 already done" in stdout
-    code, _, err = _run(base[:-2] + ["--seed", "9", "--out", str(out)], capsys)
+    code, _, err = run(base[:-2] + ["--seed", "9", "--out", str(out)], capsys)
     assert code == 2 and "different arguments" in err and "seed was 0, now 9" in err
     assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
 
@@ -128,11 +121,11 @@ def test_world_files_are_labelled_and_changes_detected(tmp_path: Path, capsys: p
         save_box_world(generate_world("narrow2d", 40 + k, {"gap": 0.05}), files / f"w{k}.json")
     out = tmp_path / "d"
     argv = ["label", "--world-files", str(files), "--n", "120", "--workers", "1", "--out", str(out)]
-    assert _run(argv, capsys)[0] == 0
+    assert run(argv, capsys)[0] == 0
     lw = load_labelled_world(out, 2)
     np.testing.assert_array_equal(lw.world.mins, generate_world("narrow2d", 42, {"gap": 0.05}).mins)
     save_box_world(generate_world("narrow2d", 99), files / "w1.json")
-    code, _, err = _run(argv, capsys)
+    code, _, err = run(argv, capsys)
     assert code == 2 and "world_digests" in err
 
 
@@ -148,7 +141,7 @@ def test_world_files_are_labelled_and_changes_detected(tmp_path: Path, capsys: p
 )
 def test_bad_label_arguments_write_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str) -> None:
     out = tmp_path / "never"
-    code, _, err = _run(["label", "--worlds", "2", "--n", "100", "--out", str(out), *extra], capsys)
+    code, _, err = run(["label", "--worlds", "2", "--n", "100", "--out", str(out), *extra], capsys)
     assert code == 2
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
@@ -160,7 +153,7 @@ def test_world_with_no_free_space_fails_clearly(tmp_path: Path, capsys: pytest.C
     full = {"format": "cprm-box-world", "version": 1, "bounds": [[0, 1], [0, 1]], "boxes": [{"min": [0, 0], "max": [1, 1]}]}
     (files / "blocked.json").write_text(json.dumps(full))
     out = tmp_path / "d"
-    code, _, err = _run(["label", "--world-files", str(files), "--n", "20", "--workers", "1", "--out", str(out)], capsys)
+    code, _, err = run(["label", "--world-files", str(files), "--n", "20", "--workers", "1", "--out", str(out)], capsys)
     assert code == 2 and "blocked.json" in err and "free" in err
     assert not out.exists(), "a run that labelled nothing must leave no dataset behind"
 
@@ -171,12 +164,12 @@ def test_missing_and_corrupt_shards_are_reported(tmp_path: Path, capsys: pytest.
     victim = shard_path(out, 1)
     data = victim.read_bytes()
     victim.write_bytes(data[: len(data) // 2])
-    code, _, err = _run(["label-stats", str(out)], capsys)
+    code, _, err = run(["label-stats", str(out)], capsys)
     assert code == 2 and "shard-00001.npz" in err and "corrupt" in err
     victim.unlink()
-    code, _, err = _run(["label-stats", str(out)], capsys)
+    code, _, err = run(["label-stats", str(out)], capsys)
     assert code == 2 and "shard-00001.npz" in err and "missing" in err
-    code, _, err = _run(["label-stats", str(tmp_path / "nowhere")], capsys)
+    code, _, err = run(["label-stats", str(tmp_path / "nowhere")], capsys)
     assert code == 2 and "not a cprm dataset" in err
     # Resuming recomputes the missing shard and the dataset is whole again.
     run_label_job(LabelJob(**SMALL), out, workers=1, progress=False)
@@ -186,12 +179,12 @@ def test_missing_and_corrupt_shards_are_reported(tmp_path: Path, capsys: pytest.
 def test_label_stats_and_plot_labels_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "d"
     run_label_job(LabelJob(**SMALL), out, workers=1, progress=False)
-    code, stdout, _ = _run(["label-stats", str(out)], capsys)
+    code, stdout, _ = run(["label-stats", str(out)], capsys)
     assert code == 0 and "worlds           6" in stdout and "samples          900" in stdout
     png = tmp_path / "labels.png"
-    code, _, _ = _run(["plot-labels", "--data", str(out), "--world", "1", "--out", str(png)], capsys)
+    code, _, _ = run(["plot-labels", "--data", str(out), "--world", "1", "--out", str(png)], capsys)
     assert code == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    code, _, err = _run(["plot-labels", "--data", str(out), "--world", "6", "--out", str(png)], capsys)
+    code, _, err = run(["plot-labels", "--data", str(out), "--world", "6", "--out", str(png)], capsys)
     assert code == 2 and "out of range" in err
 
 
@@ -222,13 +215,13 @@ def test_conflicting_or_inconsistent_label_arguments(tmp_path: Path, capsys: pyt
     save_box_world(generate_world("narrow2d", 1), files / "a.json")
     save_box_world(generate_world("narrow3d", 1), files / "b.json")
     out = tmp_path / "never"
-    code, _, err = _run(["label", "--world-files", str(files), "--out", str(out)], capsys)
+    code, _, err = run(["label", "--world-files", str(files), "--out", str(out)], capsys)
     assert code == 2 and "mixes 2D worlds" in err
-    code, _, err = _run(["label", "--world-files", str(files), "--family", "narrow2d", "--out", str(out)], capsys)
+    code, _, err = run(["label", "--world-files", str(files), "--family", "narrow2d", "--out", str(out)], capsys)
     assert code == 2 and "drop --family" in err
-    code, _, err = _run(["label", "--worlds", "2", "--ray-address", "localhost:1", "--out", str(out)], capsys)
+    code, _, err = run(["label", "--worlds", "2", "--ray-address", "localhost:1", "--out", str(out)], capsys)
     assert code == 2 and "--executor ray" in err
-    code, _, err = _run(["label", "--worlds", "2", "--grid-cells", "100000", "--out", str(out)], capsys)
+    code, _, err = run(["label", "--worlds", "2", "--grid-cells", "100000", "--out", str(out)], capsys)
     assert code == 2 and "--grid-cells" in err
     assert not out.exists()
 
@@ -240,7 +233,7 @@ def test_corrupt_manifest_is_reported(tmp_path: Path, capsys: pytest.CaptureFixt
     for broken in ({**manifest, "config": {"foo": 1}}, {**manifest, "n_shards": "x"}, {**manifest, "n_shards": 7}):
         (out / "manifest.json").write_text(json.dumps(broken))
         for argv in (["label-stats", str(out)], ["plot-labels", "--data", str(out), "--out", str(tmp_path / "p.png")]):
-            code, _, err = _run(argv, capsys)
+            code, _, err = run(argv, capsys)
             assert code == 2 and "manifest.json" in err and "Traceback" not in err
 
 

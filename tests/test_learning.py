@@ -4,8 +4,6 @@ checkpoints and their refusals, a tiny end-to-end training run, evaluation metri
 from __future__ import annotations
 
 import dataclasses
-import io
-import math
 from pathlib import Path
 
 import numpy as np
@@ -14,16 +12,17 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cprm.cli import main
 from cprm.dataset import LabelJob, run_label_job
 from cprm.errors import CprmInputError
 from cprm.evaluation import auc, box_distance, evaluate, held_out_worlds, precision_at_k
 from cprm.features import compute_features, stacked_inputs, world_inputs
 from cprm.model import CriticalityModel, load_model, shipped_models
 from cprm.networks import build_network
-from cprm.preset import FeatureSpec, Preset, load_preset, preset_names
+from cprm.preset import FeatureSpec, load_preset, preset_names
 from cprm.training import balanced_batches, load_labelled_states, split_worlds, train_model
 from cprm.worlds import BoxWorld, generate_world
+
+from cli_runner import run
 
 #: One wall x in [0.45, 0.55] with a gap y in (0.4, 0.6), in the unit square.
 WALL = BoxWorld(np.array([[0.0, 1.0], [0.0, 1.0]]), np.array([[0.45, 0.0], [0.45, 0.6]]), np.array([[0.55, 0.4], [0.55, 1.0]]))
@@ -48,16 +47,6 @@ patience = 20
 val_fraction = 0.25
 seed = 0
 """
-
-
-def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    try:
-        main([str(a) for a in argv])
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture(scope="module")

@@ -31,9 +31,7 @@ import dataclasses
 import json
 import math
 import time
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
@@ -51,6 +49,7 @@ from cprm.features import check_world
 from cprm.hybrid import HybridConfig, HybridPRM
 from cprm.model import CriticalityModel, load_model
 from cprm.planners import PRMConfig, UniformPRM
+from cprm.preset import is_int, read_toml
 from cprm.validation import validate_path
 from cprm.worlds import BoxWorld, generate_world, load_world
 
@@ -81,47 +80,26 @@ class BenchPreset:
     example: dict[str, int] = field(default_factory=lambda: {"critical_n": 20, "uniform_n": 1000})
 
     def check(self, source: str) -> None:
-        if not _is_int(self.problems) or self.problems < 1:
+        if not is_int(self.problems) or self.problems < 1:
             raise CprmInputError(f"{source}: problems must be an integer >= 1, got {self.problems!r}")
         if not isinstance(self.stop_at, (int, float)) or not 0 < self.stop_at <= 1:
             raise CprmInputError(f"{source}: stop_at must lie in (0, 1], got {self.stop_at!r}")
-        if set(self.example) != {"critical_n", "uniform_n"} or not all(_is_int(v) and v >= 2 for v in self.example.values()):
+        if set(self.example) != {"critical_n", "uniform_n"} or not all(is_int(v) and v >= 2 for v in self.example.values()):
             raise CprmInputError(f"{source}: [example] needs integers critical_n and uniform_n >= 2, got {self.example}")
         bad = sorted(set(self.sweeps) - set(ROADMAP_METHODS))
         if bad:
             raise CprmInputError(f"{source}: unknown method {bad[0]!r} in [sweeps] (known: {', '.join(ROADMAP_METHODS)})")
         for method, values in self.sweeps.items():
-            if not values or any(not _is_int(v) or v < 2 for v in values) or sorted(values) != values:
+            if not values or any(not is_int(v) or v < 2 for v in values) or sorted(values) != values:
                 raise CprmInputError(f"{source}: sweeps.{method} must be ascending integers >= 2, got {values}")
         b = self.ompl_budgets
         if not b or any(not isinstance(v, (int, float)) or not v > 0 for v in b) or sorted(b) != b:
             raise CprmInputError(f"{source}: ompl_budgets must be ascending positive seconds, got {b}")
 
 
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def bench_preset_names() -> list[str]:
-    return sorted(p.name[:-5] for p in resources.files("cprm.presets.bench").iterdir() if p.name.endswith(".toml"))
-
-
 def load_bench_preset(name_or_path: str) -> BenchPreset:
     """A shipped bench preset by name (``narrow2d``), or a TOML file."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml":
-        if not path.is_file():
-            raise CprmInputError(f"{path}: bench preset file not found")
-        text, source = path.read_text(), str(path)
-    else:
-        entry = resources.files("cprm.presets.bench") / f"{name_or_path}.toml"
-        if not entry.is_file():
-            raise CprmInputError(f"unknown bench preset {name_or_path!r}; shipped: {', '.join(bench_preset_names())}")
-        text, source = entry.read_text(), f"bench preset {name_or_path}"
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CprmInputError(f"{source}: not valid TOML: {exc}") from None
+    data, source = read_toml(name_or_path, "cprm.presets.bench", "bench preset")
     names = {f.name for f in dataclasses.fields(BenchPreset)}
     bad = sorted(set(data) - names)
     if bad:
@@ -260,7 +238,8 @@ def run_benchmark(
     sweep_override: list[int] | None = None,
     progress: Callable[[str], None] = print,
 ) -> BenchResult:
-    """Run the benchmark and write results.json, summary.json, runs.json, ompl.log and plots."""
+    """Run the benchmark and write results.json, summary.json, runs.json, ompl.log and plots
+    (with the Fig. 2 example on problem 0 when a learned method ran on generated worlds)."""
     from cprm.bench_plots import plot_benchmark
     from cprm.ompl_log import write_ompl_log
     from cprm.ompl_planners import OMPL_MISSING, ompl_available
@@ -322,10 +301,10 @@ def run_benchmark(
             "problems": [p.label for p in probs], "wall_s": time.perf_counter() - t_bench,
             "models": {m: {"name": mod.name, "preset": mod.preset.name} for m, mod in models.items()}, "runs": runs}
     files.append(_write_json(out_dir / "runs.json", meta))
-    log_planners = {f"{r['method']}_n{r['n']}": [] for r in runs if r["method"] in ROADMAP_METHODS}
+    log_planners: dict[str, list[dict[str, Any]]] = {}
     for r in runs:
         if r["method"] in ROADMAP_METHODS:
-            log_planners[f"{r['method']}_n{r['n']}"].append(
+            log_planners.setdefault(f"{r['method']}_n{r['n']}", []).append(
                 {"time": r["time_s"], "solved": r["success"], "solution length": r["cost"],
                  "solution segments": r["segments"]})
     log_planners.update(ompl_runs)
@@ -334,6 +313,8 @@ def run_benchmark(
         files.append(write_ompl_log(out_dir / "ompl.log", f"cprm_{preset.name}", log_planners, limit, seed=seed,
                                     setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
     files += plot_benchmark(results, out_dir)
+    if models and worlds is None:
+        files.append(example_figure(preset, probs[0], models.get("critical") or next(iter(models.values())), out_dir, seed))
     table = headline_table(results, summary)
     atomic_write_text(out_dir / "headline.md", table + "\n")
     files.append(out_dir / "headline.md")

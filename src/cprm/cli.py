@@ -18,7 +18,7 @@ import click
 import numpy as np
 
 from cprm import __version__
-from cprm.atomic import atomic_write_text, check_output_file, make_output_dir
+from cprm.atomic import atomic_write_text, check_output_file
 from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.errors import CprmInputError
 from cprm.hybrid import HybridPRM

@@ -54,18 +54,10 @@ def _report(folders: list[tuple[str, Path]], command: str, out: Path) -> Path:
 
 def _bench(preset_name: str, out: Path, methods: list[str] | None, problems: int | None, seed: int,
            worlds: str | None, n: list[int] | None) -> None:
-    from cprm.bench import LEARNED, example_figure, held_out_problems, load_bench_preset, run_benchmark, \
-        training_world_seeds
-    from cprm.model import load_model
+    from cprm.bench import load_bench_preset, run_benchmark
 
-    preset = load_bench_preset(preset_name)
-    result = run_benchmark(preset, out, methods=methods, problems=problems, seed=seed, worlds=worlds,
-                           sweep_override=n, progress=click.echo)
-    used = [m for m in (methods or LEARNED) if m in preset.models]
-    if used and worlds is None:
-        model = load_model(preset.models["critical" if "critical" in used else used[0]])
-        problem = held_out_problems(preset.family, 1, seed, preset.params, training_world_seeds([model]))[0]
-        result.files.append(example_figure(preset, problem, model, out, seed))
+    result = run_benchmark(load_bench_preset(preset_name), out, methods=methods, problems=problems, seed=seed,
+                           worlds=worlds, sweep_override=n, progress=click.echo)
     click.echo(result.table)
 
 

@@ -25,13 +25,13 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
 from cprm.features import check_world
 from cprm.model import CriticalityModel
-from cprm.planners import BuildInfo, PlanResult
+from cprm.planners import BuildInfo, RoadmapPlanner
 from cprm.roadmap import Roadmap, RoadmapConfig, prm_star_radius
 from cprm.samplers import UniformSampler
 
@@ -97,8 +97,12 @@ def draw_proportional(weights: NDArray[np.float64], k: int, rng: np.random.Gener
     return np.sort(rng.choice(len(w), size=k, replace=False, p=p / p.sum()))
 
 
-class CriticalPRM:
-    """A PRM whose few predicted-critical states are connected globally."""
+class CriticalPRM(RoadmapPlanner):
+    """A PRM whose few predicted-critical states are connected globally.
+
+    :meth:`plan` (shared with the other roadmap planners) answers queries: Algorithm 1,
+    lines 7–8, with start and goal linked globally by default.
+    """
 
     def __init__(self, checker: CollisionChecker, model: CriticalityModel, config: CriticalConfig | None = None,
                  name: str | None = None):
@@ -160,26 +164,3 @@ class CriticalPRM:
         }
         self.build_ = BuildInfo(radius, None, free_volume, rcfg.gamma_multiplier, timings)
         return self
-
-    def plan(self, start: ArrayLike, goal: ArrayLike) -> PlanResult:
-        """Algorithm 1, lines 7–8: link start and goal, search; builds first if needed."""
-        t0 = time.perf_counter()
-        start = self.checker.require_valid(start, "start")
-        goal = self.checker.require_valid(goal, "goal")
-        if self.roadmap_ is None:
-            self.build()
-        assert self.roadmap_ is not None and self.build_ is not None
-        q = self.roadmap_.query(start, goal, connect=self.config.query_connection, radius=self.build_.radius)
-        total = time.perf_counter() - t0
-        b = self.build_.timings
-        timings = {
-            "sample": b["sample"],
-            "predict": b["predict"],
-            "features": b["features"],
-            "network": b["network"],
-            "connect": b["connect"] + q.timings["connect"],
-            "search": q.timings["search"],
-            "total": total,
-        }
-        return PlanResult(self.name, q.success, q.cost, q.path, timings, self.roadmap_, self.build_,
-                          self.checker.stats.as_dict())

@@ -90,7 +90,46 @@ class PlanResult:
         }
 
 
-class UniformPRM:
+class RoadmapPlanner:
+    """What every roadmap planner shares: ``build()`` once, then ``plan()`` any query.
+
+    Subclasses set ``checker``, ``config`` (with ``query_connection``), ``name`` and
+    implement :meth:`build`, which fills ``roadmap_`` and ``build_`` (whose timings
+    must include ``connect``).
+    """
+
+    name: str
+    checker: CollisionChecker
+    config: PRMConfig | Any
+    roadmap_: Roadmap | None = None
+    build_: BuildInfo | None = None
+
+    def build(self) -> "RoadmapPlanner":
+        raise NotImplementedError
+
+    def plan(self, start: ArrayLike, goal: ArrayLike) -> PlanResult:
+        """Answer one query, building the roadmap first if needed.
+
+        The timings are the build's, with the query's start/goal links added to
+        ``connect``, then ``search`` and ``total`` (all of this call).
+        """
+        t0 = time.perf_counter()
+        # Bad endpoints fail before the (possibly long) roadmap build.
+        start = self.checker.require_valid(start, "start")
+        goal = self.checker.require_valid(goal, "goal")
+        if self.roadmap_ is None:
+            self.build()
+        assert self.roadmap_ is not None and self.build_ is not None
+        q = self.roadmap_.query(start, goal, connect=self.config.query_connection, radius=self.build_.radius)
+        total = time.perf_counter() - t0
+        b = self.build_.timings
+        timings = {**b, "connect": b["connect"] + q.timings["connect"], "search": q.timings["search"], "total": total}
+        return PlanResult(
+            self.name, q.success, q.cost, q.path, timings, self.roadmap_, self.build_, self.checker.stats.as_dict()
+        )
+
+
+class UniformPRM(RoadmapPlanner):
     """PRM with uniform samples, connected within PRM*'s r_n or to k nearest."""
 
     name = "uniform"
@@ -98,8 +137,8 @@ class UniformPRM:
     def __init__(self, checker: CollisionChecker, config: PRMConfig | None = None):
         self.checker = checker
         self.config = config or PRMConfig()
-        self.roadmap_: Roadmap | None = None
-        self.build_: BuildInfo | None = None
+        self.roadmap_ = None
+        self.build_ = None
 
     def build(self) -> "UniformPRM":
         """Sample and connect the roadmap (once; queries reuse it)."""
@@ -122,28 +161,6 @@ class UniformPRM:
         self.roadmap_ = roadmap
         self.build_ = BuildInfo(radius, k, free_volume, rcfg.gamma_multiplier, {"sample": t1 - t0, "connect": t2 - t1})
         return self
-
-    def plan(self, start: ArrayLike, goal: ArrayLike) -> PlanResult:
-        """Answer one query, building the roadmap first if needed."""
-        t0 = time.perf_counter()
-        # Bad endpoints fail before the (possibly long) roadmap build.
-        start = self.checker.require_valid(start, "start")
-        goal = self.checker.require_valid(goal, "goal")
-        if self.roadmap_ is None:
-            self.build()
-        assert self.roadmap_ is not None and self.build_ is not None
-        q = self.roadmap_.query(start, goal, connect=self.config.query_connection, radius=self.build_.radius)
-        total = time.perf_counter() - t0
-        b = self.build_.timings
-        timings = {
-            "sample": b["sample"],
-            "connect": b["connect"] + q.timings["connect"],
-            "search": q.timings["search"],
-            "total": total,
-        }
-        return PlanResult(
-            self.name, q.success, q.cost, q.path, timings, self.roadmap_, self.build_, self.checker.stats.as_dict()
-        )
 
 
 PLANNERS = {"uniform": UniformPRM}

@@ -25,7 +25,8 @@ from cprm.errors import CprmInputError
 ORIENTATIONS = ("none", "se2", "se3")
 
 
-def _is_int(v: Any) -> bool:
+def is_int(v: Any) -> bool:
+    """An integer that is not a bool (TOML and JSON give both)."""
     return isinstance(v, int) and not isinstance(v, bool)
 
 
@@ -52,7 +53,7 @@ class FeatureSpec:
         if self.kind not in ("exact", "local"):
             raise CprmInputError(f"{where}.kind must be 'exact' or 'local', got {self.kind!r}")
         for name in ("grid_cells", "patch", "exact_size"):
-            if not _is_int(getattr(self, name)):
+            if not is_int(getattr(self, name)):
                 raise CprmInputError(f"{where}.{name} must be an integer, got {getattr(self, name)!r}")
         if self.dim not in (2, 3):
             raise CprmInputError(f"{where}.dim must be 2 or 3, got {self.dim!r}")
@@ -105,7 +106,7 @@ class NetworkConfig:
         if self.type not in ("mlp", "conv"):
             raise CprmInputError(f"{where}.type must be 'mlp' or 'conv', got {self.type!r}")
         for name in ("hidden", "channels", "kernels", "pools"):
-            if any(not _is_int(v) or v < 1 for v in getattr(self, name)):
+            if any(not is_int(v) or v < 1 for v in getattr(self, name)):
                 raise CprmInputError(f"{where}.{name} must be positive integers, got {getattr(self, name)}")
         if not 0 <= self.dropout < 1:
             raise CprmInputError(f"{where}.dropout must lie in [0, 1), got {self.dropout}")
@@ -163,7 +164,7 @@ class TrainConfig:
 
     def check(self, where: str = "training") -> None:
         for name in ("epochs", "batch_size", "patience"):
-            if not _is_int(getattr(self, name)) or getattr(self, name) < 1:
+            if not is_int(getattr(self, name)) or getattr(self, name) < 1:
                 raise CprmInputError(f"{where}.{name} must be an integer >= 1, got {getattr(self, name)!r}")
         if self.batch_size % 2:
             raise CprmInputError(f"{where}.batch_size must be even (half critical, half not), got {self.batch_size}")
@@ -231,25 +232,37 @@ class Preset:
         return preset
 
 
+def shipped_names(package: str) -> list[str]:
+    """Names of the ``.toml`` files shipped in a package folder."""
+    return sorted(p.name[:-5] for p in resources.files(package).iterdir() if p.name.endswith(".toml"))
+
+
 def preset_names() -> list[str]:
     """Names of the presets shipped with cprm."""
-    return sorted(p.name[:-5] for p in resources.files("cprm.presets").iterdir() if p.name.endswith(".toml"))
+    return shipped_names("cprm.presets")
+
+
+def read_toml(name_or_path: str | Path, package: str, kind: str) -> tuple[dict[str, Any], str]:
+    """A shipped TOML file of ``package`` by name, or a file by path: its data and a
+    source label for error messages (``kind`` names what it is, e.g. "bench preset")."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise CprmInputError(f"{path}: {kind} file not found")
+        text, source = path.read_text(), str(path)
+    else:
+        entry = resources.files(package) / f"{name_or_path}.toml"
+        if not entry.is_file():
+            shipped = ", ".join(shipped_names(package))
+            raise CprmInputError(f"unknown {kind} {str(name_or_path)!r}; shipped {kind}s: {shipped}")
+        text, source = entry.read_text(), f"{kind} {name_or_path}"
+    try:
+        return tomllib.loads(text), source
+    except tomllib.TOMLDecodeError as exc:
+        raise CprmInputError(f"{source}: not valid TOML: {exc}") from None
 
 
 def load_preset(name_or_path: str | Path) -> Preset:
     """A shipped preset by name (``narrow2d-local``), or a TOML file by path."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise CprmInputError(f"{path}: preset file not found")
-        text, source = path.read_text(), str(path)
-    else:
-        entry = resources.files("cprm.presets") / f"{name_or_path}.toml"
-        if not entry.is_file():
-            raise CprmInputError(f"unknown preset {str(name_or_path)!r}; shipped presets: {', '.join(preset_names())}")
-        text, source = entry.read_text(), f"preset {name_or_path}"
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CprmInputError(f"{source}: not valid TOML: {exc}") from None
+    data, source = read_toml(name_or_path, "cprm.presets", "preset")
     return Preset.from_dict(data, source)
