@@ -38,13 +38,9 @@ section 4, whose worker processes would otherwise inherit it.
 
 from __future__ import annotations
 
-import os
-
-import harness  # noqa: F401  (first: one BLAS/OpenMP thread, before numpy loads)
-from harness import best_of, emit, loadavg, ok, pin_one_cpu, table
-
 import argparse  # noqa: E402
 import json  # noqa: E402
+import os
 import platform  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -54,19 +50,18 @@ from typing import Any  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.sparse import csgraph  # noqa: E402
 
+import harness  # noqa: F401  (first: one BLAS/OpenMP thread, before numpy loads)
 from cprm.arrays import unique_ints  # noqa: E402
 from cprm.collision import CollisionChecker, CollisionConfig  # noqa: E402
-from cprm.criticality import (  # noqa: E402
-    BATCH_ENTRIES,
-    CriticalityConfig,
-    _subtree_sizes,
-    betweenness,
-    choose_roots,
-)
-from cprm.dataset import LabelJob, label_stats, label_world, load_job_world, run_label_job, world_seeds  # noqa: E402
-from cprm.planners import PRMConfig, UniformPRM  # noqa: E402
+from cprm.labels.criticality import BATCH_ENTRIES, CriticalityConfig, betweenness, choose_roots, subtree_sizes
+from cprm.labels.job import LabelJob, label_world, load_job_world, world_seeds  # noqa: E402
+from cprm.labels.run import run_label_job
+from cprm.labels.store import label_stats
+from cprm.planners.base import PRMConfig  # noqa: E402
+from cprm.planners.uniform import UniformPRM
 from cprm.roadmap import Roadmap, RoadmapConfig  # noqa: E402
 from cprm.worlds.families import generate_world  # noqa: E402
+from harness import best_of, emit, loadavg, ok, pin_one_cpu, table
 
 LABEL_TARGET_S = 1.0
 RATIO_TARGET = 30.0
@@ -363,8 +358,8 @@ def section_phases(args, cases: dict[str, Case], results: dict) -> None:
         row("argsort(dist) (settle order)", t, f"{dist.size} entries")
         t, (pred64, reach) = best_of(lambda: (pred.astype(np.int64), np.isfinite(dist)), k)
         row("pred.astype(int64), isfinite(dist)", t)
-        t, sizes = best_of(lambda: _subtree_sizes(pred64, order, reach), k)
-        row("_subtree_sizes (numba)", t)
+        t, sizes = best_of(lambda: subtree_sizes(pred64, order, reach), k)
+        row("subtree_sizes (numba)", t)
         has_parent = pred >= 0
         t, unsm = best_of(lambda: np.where(has_parent, sizes - 1, 0).sum(axis=0), k)
         row("unsmoothed: where(...).sum(axis=0)", t)

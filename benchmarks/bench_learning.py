@@ -18,16 +18,15 @@ import argparse
 import sys
 from pathlib import Path
 
-import harness  # noqa: F401  (one BLAS thread; import before numpy)
-from harness import best_of, emit, loadavg, ok, table
-
 import numpy as np
 import torch
 
-from cprm.defaults import HELD_OUT_SEED, dataset_job, ensure_dataset
-from cprm.evaluation import evaluate, format_table, held_out_worlds
-from cprm.model import bfloat16_is_fast, load_model, shipped_models
+import harness  # noqa: F401  (one BLAS thread; import before numpy)
+from cprm.learning.evaluation import evaluate, format_table, held_out_worlds
+from cprm.learning.model import bfloat16_is_fast, load_model, shipped_models
+from cprm.learning.retrain import HELD_OUT_SEED, dataset_job, ensure_dataset
 from cprm.worlds import generate_world
+from harness import best_of, emit, loadavg, ok, table
 
 TARGET_MS = 30.0
 

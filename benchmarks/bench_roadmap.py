@@ -28,27 +28,27 @@ turns the pinning off).
 
 from __future__ import annotations
 
-import os
-
-import harness  # noqa: F401  (first: one BLAS/OpenMP thread, before numpy loads)
-from harness import best_of, emit, pin_one_cpu, table
-
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import os
 import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from typing import Any, Callable  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from typing import Any
 
 import numpy as np  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
+import harness  # noqa: F401  (first: one BLAS/OpenMP thread, before numpy loads)
 from cprm.collision import CollisionChecker, CollisionConfig  # noqa: E402
-from cprm.planners import PRMConfig, UniformPRM  # noqa: E402
+from cprm.planners.base import PRMConfig  # noqa: E402
+from cprm.planners.uniform import UniformPRM
 from cprm.roadmap import prm_star_radius  # noqa: E402
 from cprm.worlds.box import BoxWorld  # noqa: E402
 from cprm.worlds.families import generate_world  # noqa: E402
+from harness import best_of, emit, pin_one_cpu, table
 
 BUILD_TARGET_S = 0.25
 RATE_TARGET = 10e6
@@ -154,7 +154,7 @@ def make_checker(world: BoxWorld, sweep: str | None = None) -> CollisionChecker:
 def segments(checker: CollisionChecker, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Segments a motion is split into, per the documented rule ``max(1, ceil(L / resolution))``."""
     lengths = checker.space.distance(a, b)
-    return np.maximum(np.ceil(lengths / checker.config.resolution).astype(np.intp), 1)
+    return np.maximum(np.ceil(lengths / checker.resolution).astype(np.intp), 1)
 
 
 def checker_margin(checker: CollisionChecker) -> float:
@@ -168,7 +168,7 @@ def cprm_build(world: BoxWorld, n: int, seed: int = 0, sweep: str | None = None)
 
 def section_build(args, results: dict) -> None:
     n, k = args.n, args.repeats
-    res = make_checker(generate_world("narrow2d", 0)).config.resolution
+    res = make_checker(generate_world("narrow2d", 0)).resolution
     rows = []
     for sweep in sweep_modes():
         for ws in args.build_seeds:
@@ -241,7 +241,7 @@ def section_rate(args, results: dict) -> None:
     world = generate_world("narrow2d", args.build_seeds[0])
     prm = cprm_build(world, args.n)
     rm = prm.roadmap_
-    res = prm.checker.config.resolution
+    res = prm.checker.resolution
     i, j = rm.index.pairs_within(prm.build_.radius)
     rng = np.random.default_rng(123)
     empty = BoxWorld(np.array([[0.0, 1.0], [0.0, 1.0]]), np.zeros((0, 2)), np.zeros((0, 2)))
@@ -319,7 +319,9 @@ def section_growth(args, results: dict) -> None:
 def section_ompl(args, results: dict) -> None:
     try:
         import ompl  # noqa: F401
-        from ompl import base as ob, geometric as og, util as ou
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
     except Exception as exc:  # pragma: no cover - depends on the environment
         emit(f"4. OMPL comparison skipped: import ompl failed ({exc!r})")
         results["ompl"] = {"skipped": repr(exc)}
@@ -331,7 +333,7 @@ def section_ompl(args, results: dict) -> None:
         seeded = f"RNG.setSeed({args.ompl_seed})"
     except Exception as exc:  # pragma: no cover
         seeded = f"seed failed: {exc!r}"
-    res = make_checker(generate_world("narrow2d", 0)).config.resolution
+    res = make_checker(generate_world("narrow2d", 0)).resolution
 
     def solve_ompl(world: BoxWorld, budget: float, validity: str) -> dict:
         checker = make_checker(world)

@@ -52,7 +52,7 @@ def test_check_states_counts_and_shape_errors() -> None:
     world = generate_world("narrow2d", 1)
     x = BoxSpace.unit(2).sample_uniform(300, np.random.default_rng(0))
     checker = CollisionChecker.point_robot(world)
-    assert checker.sweep_margin == pytest.approx(0.5 * checker.config.resolution)
+    assert checker.sweep_margin == pytest.approx(0.5 * checker.resolution)
     np.testing.assert_array_equal(checker.check_states(x), ~brute_force_ball_hits(world, x, checker.sweep_margin))
     assert checker.stats.states_checked == 300
     discrete = CollisionChecker.point_robot(world, CollisionConfig(sweep="discrete"))
@@ -67,7 +67,7 @@ def dense_reference(checker: CollisionChecker, a: np.ndarray, b: np.ndarray) -> 
     space, world = checker.space, checker.world
     out = np.zeros(len(a), dtype=bool)
     for m in range(len(a)):
-        n = max(math.ceil(space.distance(a[m], b[m]) / checker.config.resolution), 1)
+        n = max(math.ceil(space.distance(a[m], b[m]) / checker.resolution), 1)
         t = np.arange(n + 1) / n
         pts = space.interpolate(np.repeat(a[m : m + 1], n + 1, 0), np.repeat(b[m : m + 1], n + 1, 0), t)
         out[m] = not brute_force_ball_hits(world, space.position(pts), checker.sweep_margin).any()

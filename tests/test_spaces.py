@@ -136,13 +136,13 @@ def test_k_nearest_matches_brute_force(name: str, seed: int, k: int) -> None:
 def test_validate_rejects_bad_states() -> None:
     space = BoxSpace.unit(2)
     with pytest.raises(CprmInputError, match="start .*out of bounds"):
-        space.validate([1.2, 0.5], "start")
+        space.check_state([1.2, 0.5], "start")
     with pytest.raises(CprmInputError, match="NaN"):
-        space.validate([math.nan, 0.5], "goal")
+        space.check_state([math.nan, 0.5], "goal")
     with pytest.raises(CprmInputError, match="dimension 3"):
-        space.validate([0.1, 0.2, 0.3], "start")
+        space.check_state([0.1, 0.2, 0.3], "start")
     with pytest.raises(CprmInputError, match="zero quaternion"):
-        SE3Space().validate([0.5, 0.5, 0.5, 0, 0, 0, 0], "start")
+        SE3Space().check_state([0.5, 0.5, 0.5, 0, 0, 0, 0], "start")
 
 
 def test_space_dict_round_trip() -> None:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -65,7 +65,7 @@ class CollisionConfig:
 
     def __post_init__(self) -> None:
         if self.resolution is not None and not (self.resolution > 0 and math.isfinite(self.resolution)):
-            raise CprmInputError(f"collision resolution must be a positive number, got {self.resolution}")
+            raise CprmInputError(f"resolution must be a positive number, got {self.resolution}", field="resolution")
         if self.rake < 1 or self.rake & (self.rake - 1):
             raise CprmInputError(f"collision rake must be a power of two, got {self.rake}")
         if self.sweep not in ("conservative", "discrete"):
@@ -107,31 +107,34 @@ def bisection_rounds(width: int, rake: int) -> list[NDArray[np.intp]]:
     return [slots[level == v] for v in np.unique(level)]
 
 
-@dataclass
 class CollisionChecker:
-    """Checks states and motions of ``robot`` in ``world`` over ``space``."""
+    """Checks states and motions of ``robot`` (default: a point) in ``world`` over ``space``."""
 
-    world: World
-    space: StateSpace
-    robot: RigidBody | None = None
-    config: CollisionConfig = field(default_factory=CollisionConfig)
-    stats: CollisionStats = field(default_factory=CollisionStats)
-
-    def __post_init__(self) -> None:
-        self.robot = robot_for(self.space, self.robot)
+    def __init__(self, world: World, space: StateSpace, robot: RigidBody | None = None,
+                 config: CollisionConfig | None = None):
+        self.world = world
+        self.space = space
+        self.robot: RigidBody = robot_for(space, robot)
+        self.stats = CollisionStats()
         if self.space.workspace_dim != self.world.dim:
             raise CprmInputError(
                 f"the {self.space.name} space is {self.space.workspace_dim}D but the world is {self.world.dim}D"
             )
         self._groups = self.robot.radius_groups()
+        config = config or CollisionConfig()
         sides = self.world.bounds[:, 1] - self.world.bounds[:, 0]
-        if self.config.resolution is None:
-            self.config = dataclasses.replace(self.config, resolution=DEFAULT_RESOLUTION_FRACTION * float(sides.max()))
+        #: Largest distance between consecutive checked states of a motion (the config's,
+        #: or its default fraction of the world's longest side).
+        self.resolution: float = (
+            config.resolution if config.resolution is not None else DEFAULT_RESOLUTION_FRACTION * float(sides.max())
+        )
+        self.config = dataclasses.replace(config, resolution=self.resolution)
         longest = self.space.extent()
-        if longest / self.config.resolution > MAX_STATES_PER_MOTION:
+        if longest / self.resolution > MAX_STATES_PER_MOTION:
             raise CprmInputError(
-                f"collision resolution {self.config.resolution:g} is too fine for a space of extent {longest:g}: "
-                f"a motion across it would need more than {MAX_STATES_PER_MOTION:,} checked states"
+                f"collision resolution {self.resolution:g} is too fine for a space of extent {longest:g}: "
+                f"a motion across it would need more than {MAX_STATES_PER_MOTION:,} checked states",
+                field="resolution",
             )
         #: Clearance every valid state must have (0 for discrete checking): checked
         #: states along a motion are at most ``resolution`` apart, so every point of it
@@ -139,12 +142,16 @@ class CollisionChecker:
         self.sweep_margin = 0.0
         if self.config.sweep == "conservative":
             lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
-            self.sweep_margin = 0.5 * self.config.resolution * lipschitz
+            self.sweep_margin = 0.5 * self.resolution * lipschitz
 
     @classmethod
-    def point_robot(cls, world: World, config: CollisionConfig | None = None) -> "CollisionChecker":
+    def point_robot(cls, world: World, config: CollisionConfig | None = None) -> CollisionChecker:
         """A point robot in the box space spanned by the world's bounds."""
         return cls(world, BoxSpace(world.bounds), None, config or CollisionConfig())
+
+    def prepare(self) -> None:
+        """Build the world's lazy collision structures for this robot's balls now."""
+        self.world.prepare([radius + self.sweep_margin for radius, _ in self._groups])
 
     # -- states --------------------------------------------------------------------
     def _valid(self, states: FloatArray, margin: float | None = None) -> BoolArray:
@@ -169,7 +176,7 @@ class CollisionChecker:
         self.stats.states_checked += x.shape[0]
         return self._valid(x)
 
-    def is_valid(self, state: "tuple[float, ...] | list[float] | FloatArray") -> bool:
+    def is_valid(self, state: tuple[float, ...] | list[float] | FloatArray) -> bool:
         """One state, as fast as plain Python allows (for OMPL-style per-state callbacks).
 
         Same answer as ``check_states``; prefer the batched call wherever states come in
@@ -180,9 +187,9 @@ class CollisionChecker:
             return not self.world.ball_collides(tuple(state[: self.space.workspace_dim]), self.sweep_margin)
         return bool(self._valid(np.asarray(state, dtype=np.float64).reshape(1, -1))[0])
 
-    def require_valid(self, state: ArrayLike, what: str) -> FloatArray:
+    def check_free(self, state: ArrayLike, what: str) -> FloatArray:
         """A user-given state (start, goal), normalised, or a clear error naming it."""
-        x = self.space.validate(state, what)[0]
+        x = self.space.check_state(state, what)[0]
         if not self.check_states(x[None])[0]:
             raise CprmInputError(self.describe_invalid(x, what))
         return x
@@ -203,7 +210,7 @@ class CollisionChecker:
 
     def segment_counts(self, lengths: FloatArray) -> NDArray[np.intp]:
         """Number of equal segments motions of these lengths are split into."""
-        return np.maximum(np.ceil(lengths / self.config.resolution).astype(np.intp), 1)
+        return np.maximum(np.ceil(lengths / self.resolution).astype(np.intp), 1)
 
     def check_motions(
         self, a: ArrayLike, b: ArrayLike, endpoints_valid: bool = False, lengths: FloatArray | None = None

@@ -3,6 +3,10 @@
 The CLI turns a :class:`CprmInputError` into a one-line message on stderr and exit
 status 2, so every message must name the file, field or state at fault and say what
 is wrong with it. Library callers can catch it like any ``ValueError``.
+
+Library messages name config *fields* (``worlds must be >= 1``), never command-line
+flags; an error raised for a field says which one in ``field``, and the CLI rewrites
+that name into the flag the user typed (``--worlds must be >= 1``).
 """
 
 from __future__ import annotations
@@ -10,3 +14,8 @@ from __future__ import annotations
 
 class CprmInputError(ValueError):
     """Input (a file, a parameter, a state) that cprm cannot use, with the reason."""
+
+    def __init__(self, message: str, field: str | None = None):
+        super().__init__(message)
+        #: The config field at fault, when the message starts with its name.
+        self.field = field

@@ -27,13 +27,18 @@ def draw_world(ax: Any, world: World) -> None:
     (x0, x1), (y0, y1) = world.bounds[0], world.bounds[1]
     if isinstance(world, BoxWorld):
         for lo, hi in zip(world.mins, world.maxs):
-            ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], color="0.35", alpha=0.5 if world.dim == 3 else 1.0, lw=0))
+            alpha = 0.5 if world.dim == 3 else 1.0
+            ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], color="0.35", alpha=alpha, lw=0))
     elif isinstance(world, GridWorld):
         blocked = world.blocked if world.dim == 2 else world.blocked.mean(axis=2)
-        ax.imshow(blocked.T.astype(float), origin="lower", extent=(x0, x1, y0, y1), cmap="Greys", vmin=0, vmax=1.4, interpolation="nearest")
+        ax.imshow(blocked.T.astype(float), origin="lower", extent=(x0, x1, y0, y1), cmap="Greys", vmin=0, vmax=1.4,
+                  interpolation="nearest")
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
+    unit = f" ({world.units})" if world.units else ""
+    ax.set_xlabel(f"x{unit}")
+    ax.set_ylabel(f"y{unit}")
     ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, color="k", lw=1))
 
 
@@ -49,6 +54,14 @@ def draw_roadmap(ax: Any, space: StateSpace, nodes: FloatArray, edges: np.ndarra
         ax.add_collection(LineCollection(pos[edges], colors="tab:blue", linewidths=0.3, alpha=0.35))
     ax.scatter(pos[:, 0], pos[:, 1], s=2, c="tab:blue", lw=0)
     return note
+
+
+def draw_highlight(ax: Any, space: StateSpace, nodes: FloatArray, highlight: np.ndarray | None) -> None:
+    """Chosen nodes (critical states) as large gold discs."""
+    hi = np.asarray([] if highlight is None else highlight, dtype=np.intp)
+    if hi.size:
+        pos = space.position(nodes[hi])
+        ax.scatter(pos[:, 0], pos[:, 1], s=60, c="gold", edgecolors="k", lw=0.8, zorder=5, label=f"critical ({hi.size})")
 
 
 def draw_path(ax: Any, space: StateSpace, path: FloatArray, start: FloatArray, goal: FloatArray) -> None:
@@ -71,17 +84,19 @@ def plot_plan(
     start: FloatArray,
     goal: FloatArray,
     title: str = "",
+    highlight: np.ndarray | None = None,
 ) -> None:
-    """Write a PNG of the world, the roadmap, the path, start and goal."""
-    fig, ax = plt.subplots(figsize=(7, 7))
+    """Write a figure of the world, the roadmap, the path, start and goal; ``highlight``
+    names nodes to draw large (Critical PRM's critical states)."""
+    fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
     draw_world(ax, world)
     note = draw_roadmap(ax, space, nodes, np.asarray(edges, dtype=np.intp).reshape(-1, 2))
+    draw_highlight(ax, space, nodes, highlight)
     draw_path(ax, space, np.asarray(path), np.asarray(start), np.asarray(goal))
     if world.dim == 3:
         note += " (x-y projection)"
-    ax.set_title(title + note, fontsize=10)
+    ax.set_title(title + ("\n" + note.strip() if note else ""), fontsize=10)
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
     fig.savefig(path_png, dpi=120)
     plt.close(fig)
 
@@ -98,9 +113,11 @@ def draw_labels(fig: Any, ax: Any, world: World, states: FloatArray, scores: np.
     vals = logc[~zero][order]
     if len(vals):
         size = 8 + 80 * vals / vals.max()
-        sc = ax.scatter(crit[:, 0], crit[:, 1], s=size, c=vals, cmap="plasma", lw=0.3, edgecolors="k",
-                        label=f"critical ({len(vals)})")
+        sc = ax.scatter(crit[:, 0], crit[:, 1], s=size, c=vals, cmap="plasma", lw=0.3, edgecolors="k")
         fig.colorbar(sc, ax=ax, fraction=0.046, pad=0.04, label="log(1 + criticality)")
+        # The legend's marker takes the colour of the median critical state, as drawn.
+        median = sc.cmap(sc.norm(float(np.median(vals))))
+        ax.scatter([], [], s=40, color=median, lw=0.3, edgecolors="k", label=f"critical ({len(vals)})")
     ax.legend(loc="upper right", fontsize=8)
 
 
@@ -115,12 +132,11 @@ def plot_labels(
 
     Non-critical samples (score 0) are small grey dots, so the few critical ones stand out.
     """
-    fig, ax = plt.subplots(figsize=(7, 7))
+    fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
     draw_labels(fig, ax, world, states, scores)
     if world.dim == 3:
-        title += " (x-y projection)"
+        title += "\n(x-y projection)"
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
     fig.savefig(path_png, dpi=120)
     plt.close(fig)
 
@@ -148,7 +164,7 @@ def plot_criticality_map(
         grid = np.column_stack([grid, np.full(len(grid), z)])
     pred = np.log1p(np.asarray(predict(grid), dtype=np.float64)).reshape(resolution, resolution)
     pred[world.points_collide(grid).reshape(resolution, resolution)] = np.nan
-    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6), layout="constrained")
     im = left.imshow(pred.T, origin="lower", extent=(b[0, 0], b[0, 1], b[1, 0], b[1, 1]), cmap="plasma",
                      interpolation="nearest")
     draw_world(left, world)
@@ -157,7 +173,6 @@ def plot_criticality_map(
     draw_labels(fig, right, world, states, scores)
     right.set_title("labels" + (" (x-y projection)" if world.dim == 3 else ""), fontsize=10)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
     fig.savefig(path_png, dpi=110)
     plt.close(fig)
 
@@ -169,18 +184,29 @@ def plot_roadmap_panels(path_png: str | os.PathLike, world: World, space: StateS
     Each panel dict holds ``title``, ``nodes``, ``edges`` (int[E, 2]), ``path``, ``start``,
     ``goal`` and optionally ``highlight`` (node indices drawn large, e.g. critical states).
     """
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 6.5), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 6.8), squeeze=False, layout="constrained")
     for ax, p in zip(axes[0], panels):
         draw_world(ax, world)
         note = draw_roadmap(ax, space, p["nodes"], np.asarray(p["edges"], dtype=np.intp).reshape(-1, 2))
-        hi = np.asarray(p.get("highlight", []), dtype=np.intp)
-        if hi.size:
-            pos = space.position(p["nodes"][hi])
-            ax.scatter(pos[:, 0], pos[:, 1], s=60, c="gold", edgecolors="k", lw=0.8, zorder=5, label="critical")
+        draw_highlight(ax, space, p["nodes"], p.get("highlight"))
         draw_path(ax, space, np.asarray(p["path"]), np.asarray(p["start"]), np.asarray(p["goal"]))
-        ax.set_title(p["title"] + note, fontsize=10)
+        ax.set_title(p["title"] + ("\n" + note.strip() if note else ""), fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
     fig.suptitle(title + (" (x-y projection)" if world.dim == 3 else ""), fontsize=11)
-    fig.tight_layout()
     fig.savefig(path_png, dpi=110)
+    plt.close(fig)
+
+
+def plot_world(path_png: str | os.PathLike, world: World, title: str = "") -> None:
+    """The world alone: its obstacles and stored queries (``cprm world show``)."""
+    fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
+    draw_world(ax, world)
+    for k, q in enumerate(getattr(world, "queries", [])):
+        ax.plot(*q.start[:2], "o", color="tab:green", ms=8, mec="k", label="start" if k == 0 else None)
+        ax.plot(*q.goal[:2], "*", color="tab:red", ms=12, mec="k", label="goal" if k == 0 else None)
+        ax.annotate(str(k), q.start[:2], textcoords="offset points", xytext=(5, 5), fontsize=8)
+    if getattr(world, "queries", []):
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title + ("\n(x-y projection)" if world.dim == 3 else ""), fontsize=10)
+    fig.savefig(path_png, dpi=120)
     plt.close(fig)

@@ -44,6 +44,11 @@ from cprm.neighbors import NeighborIndex
 from cprm.spaces import FloatArray
 
 IntArray = NDArray[np.intp]
+#: The connection vocabulary, shared by every config and flag: ``radius`` (within a
+#: radius, PRM*'s r_n unless given), ``knearest`` (to the k nearest), ``global`` (to
+#: every node, or within a large constant radius).
+ROADMAP_CONNECTIONS = ("radius", "knearest")
+QUERY_CONNECTIONS = ("radius", "global")
 #: Edge weights are floored at this, because csgraph drops explicit zeros.
 MIN_EDGE_WEIGHT = 1e-12
 
@@ -88,14 +93,16 @@ class RoadmapConfig:
     free_volume: float | None = None
 
     def __post_init__(self) -> None:
-        if self.connection not in ("radius", "knearest"):
-            raise CprmInputError(f"connection must be 'radius' or 'knearest', got {self.connection!r}")
+        if self.connection not in ROADMAP_CONNECTIONS:
+            raise CprmInputError(f"connection must be 'radius' or 'knearest', got {self.connection!r}", field="connection")
         if not (self.gamma_multiplier > 0 and math.isfinite(self.gamma_multiplier)):
-            raise CprmInputError(f"gamma_multiplier must be a positive number, got {self.gamma_multiplier}")
+            raise CprmInputError(
+                f"gamma_multiplier must be a positive number, got {self.gamma_multiplier}", field="gamma_multiplier"
+            )
         if self.radius is not None and not (self.radius > 0 and math.isfinite(self.radius)):
-            raise CprmInputError(f"radius must be a positive number, got {self.radius}")
+            raise CprmInputError(f"radius must be a positive number, got {self.radius}", field="radius")
         if self.k is not None and self.k < 1:
-            raise CprmInputError(f"k must be >= 1, got {self.k}")
+            raise CprmInputError(f"k must be >= 1, got {self.k}", field="k")
 
 
 @dataclass
@@ -241,9 +248,9 @@ class Roadmap:
         start or goal that is malformed, out of bounds or in collision.
         """
         t0 = time.perf_counter()
-        s = self.checker.require_valid(start, "start")
-        g = self.checker.require_valid(goal, "goal")
-        if connect not in ("radius", "global"):
+        s = self.checker.check_free(start, "start")
+        g = self.checker.check_free(goal, "goal")
+        if connect not in QUERY_CONNECTIONS:
             raise CprmInputError(f"query connect must be 'radius' or 'global', got {connect!r}")
         if connect == "radius" and radius is None:
             raise CprmInputError("a radius query needs the connection radius")
@@ -253,6 +260,7 @@ class Roadmap:
             qi = np.repeat([0, 1], n)
             ni = np.tile(np.arange(n), 2)
         else:
+            assert radius is not None
             qi, ni = self.index.within(ends, radius)
         direct_len = float(self.space.distance(s, g))
         try_direct = connect == "global" or direct_len <= (radius or 0.0)
@@ -283,7 +291,7 @@ class Roadmap:
         else:
             result = QueryResult(False, math.inf, np.zeros((0, self.space.dim)), np.zeros(0, dtype=np.intp))
         t2 = time.perf_counter()
-        result.timings = {"connect": t1 - t0, "search": t2 - t1}
+        result.timings = {"link": t1 - t0, "search": t2 - t1}
         return result
 
 

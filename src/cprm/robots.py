@@ -34,12 +34,12 @@ class RigidBody:
         object.__setattr__(self, "radii", r)
 
     @classmethod
-    def point(cls, dim: int) -> "RigidBody":
+    def point(cls, dim: int) -> RigidBody:
         """A point robot: one ball of radius 0 at the origin."""
         return cls(np.zeros((1, dim)), np.zeros(1), "point")
 
     @classmethod
-    def ball(cls, radius: float, dim: int) -> "RigidBody":
+    def ball(cls, radius: float, dim: int) -> RigidBody:
         """A disc (2D) or sphere (3D) robot."""
         return cls(np.zeros((1, dim)), np.array([radius]), f"ball{radius:g}")
 

@@ -129,7 +129,7 @@ class StateSpace(ABC):
         diagonal = float(np.linalg.norm(self.bounds[:, 1] - self.bounds[:, 0]))
         return math.hypot(diagonal, math.pi * getattr(self, "rotation_weight", 0.0))
 
-    def validate(self, x: ArrayLike, what: str = "state") -> FloatArray:
+    def check_state(self, x: ArrayLike, what: str = "state") -> FloatArray:
         """Check states given by a user and return them as ``float64[N, D]``.
 
         Raises :class:`CprmInputError` naming ``what`` for a wrong dimension, NaN or
@@ -191,7 +191,7 @@ class BoxSpace(StateSpace):
         self.name = f"R{self.dim}"
 
     @classmethod
-    def unit(cls, d: int) -> "BoxSpace":
+    def unit(cls, d: int) -> BoxSpace:
         """The unit box [0, 1]^d."""
         return cls([[0.0, 1.0]] * d)
 

@@ -41,6 +41,8 @@ class World(ABC):
 
     #: ``float[d, 2]`` workspace bounds.
     bounds: FloatArray
+    #: Length unit of the coordinates, for labels ("m" for ROS maps; "" = unitless).
+    units: str = ""
 
     @property
     def dim(self) -> int:
@@ -57,10 +59,17 @@ class World(ABC):
         """
         return bool(self.spheres_collide(np.asarray([center], dtype=np.float64), radius)[0])
 
+    def prepare(self, radii: list[float]) -> None:  # noqa: B027 - a world without lazy structures has nothing to do
+        """Build the lazily made structures that queries with balls of these ``radii``
+        use (acceleration grids, distance fields), so a planner can time them as world
+        preparation instead of charging them to its first collision check."""
+
+    def clear_caches(self) -> None:  # noqa: B027 - nor anything to drop
+        """Drop those structures, so the next planner pays for them again (benchmarks)."""
+
     def points_collide(self, points: FloatArray) -> BoolArray:
         """``True`` where a point is inside an obstacle or outside the bounds."""
         return self.spheres_collide(points, 0.0)
-
 
     def out_of_bounds(self, centers: FloatArray, radius: float) -> BoolArray:
         """Balls that stick out of the workspace bounds."""

@@ -108,7 +108,7 @@ class BoxWorld(World):
         """Cell labels (free/blocked/mixed) for balls of ``radius``, built once."""
         key = float(radius)
         if key not in self._accel:
-            g = int(self.accel_cells)
+            g = int(self.accel_cells or 0)
             lo, hi = self.bounds[:, 0], self.bounds[:, 1]
             size = (hi - lo) / g
             labels = np.full((g,) * self.dim, _FREE, dtype=np.uint8)
@@ -131,6 +131,15 @@ class BoxWorld(World):
                     labels[inner] = _BLOCKED
             self._accel[key] = (labels, size)
         return self._accel[key]
+
+    def prepare(self, radii: list[float]) -> None:
+        if self.n_boxes > self.direct_test_max_boxes:
+            for r in radii:
+                self._accel_grid(r)
+
+    def clear_caches(self) -> None:
+        self._accel.clear()
+        self._py_boxes = None
 
     def spheres_collide(self, centers: FloatArray, radius: float) -> BoolArray:
         centers = np.asarray(centers, dtype=np.float64)
@@ -161,8 +170,8 @@ class BoxWorld(World):
         if self._py_boxes is None:
             self._py_boxes = list(zip(self.mins.tolist(), self.maxs.tolist()))
             self._py_bounds = self.bounds.tolist()
-        for c, (lo, hi) in zip(center, self._py_bounds):
-            if c - radius < lo or c + radius > hi:
+        for c, (low, high) in zip(center, self._py_bounds):
+            if c - radius < low or c + radius > high:
                 return True
         r2 = radius * radius
         for lo, hi in self._py_boxes:

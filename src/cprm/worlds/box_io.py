@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from cprm.atomic import atomic_write_text
 from cprm.errors import CprmInputError
+from cprm.io import atomic_write_text
 from cprm.worlds.box import BoxWorld, Query
 
 FORMAT = "cprm-box-world"

@@ -20,8 +20,9 @@ give the same world, so a dataset is reproducible from its manifest alone.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

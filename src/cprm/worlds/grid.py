@@ -39,6 +39,7 @@ class GridWorld(World):
         origin: ArrayLike | None = None,
         occupied_at: int = 50,
         unknown_is_obstacle: bool = True,
+        units: str = "",
     ):
         c = np.asarray(cells)
         if c.ndim not in (2, 3) or min(c.shape) < 1:
@@ -62,6 +63,7 @@ class GridWorld(World):
         self.origin: FloatArray = o
         self.occupied_at = int(occupied_at)
         self.unknown_is_obstacle = bool(unknown_is_obstacle)
+        self.units = units
         self.shape = tuple(int(s) for s in c.shape)
         self.bounds = check_bounds(np.stack([o, o + self.resolution * np.array(self.shape)], axis=1), "grid bounds")
         self.blocked: BoolArray = (self.cells >= self.occupied_at) | (
@@ -79,6 +81,16 @@ class GridWorld(World):
             else:
                 self._distance = np.full(self.shape, np.inf)
         return self._distance
+
+    def prepare(self, radii: list[float]) -> None:
+        if any(0.0 < r <= self.resolution for r in radii):
+            _ = self.near_blocked
+        if any(r > self.resolution for r in radii):
+            _ = self.distance_field
+
+    def clear_caches(self) -> None:
+        self._distance = None
+        self._near = None
 
     def cell_index(self, points: FloatArray) -> tuple[NDArray[np.intp], BoolArray]:
         """Integer cell indices of points, clipped into the grid, and an inside-mask."""

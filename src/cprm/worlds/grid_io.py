@@ -181,7 +181,7 @@ def load_ros_map(yaml_path: PathLike) -> GridWorld:
             pix = np.where(alpha < 1.0, -1, pix)
     cells = np.ascontiguousarray(pix.astype(np.int8)[::-1, :].T)  # row 0 is the top (max y)
     try:
-        return GridWorld(cells, p["resolution"], origin=p["origin"])
+        return GridWorld(cells, p["resolution"], origin=p["origin"], units="m")  # ROS maps are in metres (REP 103)
     except CprmInputError as e:
         raise _err(yaml_path, str(e)) from None
 
@@ -247,7 +247,7 @@ def save_ros_map(world: GridWorld, yaml_path: PathLike, mode: str = "trinary") -
 
 def save_grid_npz(world: GridWorld, path: PathLike) -> None:
     """Write a 2D or 3D grid losslessly to a ``cprm-grid`` version-1 ``.npz``."""
-    arrays = {
+    arrays: dict[str, Any] = {
         "format": np.array(NPZ_FORMAT),
         "version": np.array(NPZ_VERSION, dtype=np.int64),
         "cells": np.asarray(world.cells, dtype=np.int8),

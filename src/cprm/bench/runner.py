@@ -1,0 +1,267 @@
+"""The benchmark of the paper's Fig. 4: every method on the same held-out problems.
+
+A bench preset (``cprm/presets/bench/*.toml``) names the world family, the models, the
+number of problems and each method's sweep: sample budgets n for the roadmap methods,
+time budgets for OMPL. For every sweep point every method solves every problem once
+(build the roadmap, answer the problem's query) and the run's computation time,
+success and cost are recorded; :mod:`cprm.bench_stats` turns the runs into
+``results.json`` and ``summary.json``.
+
+* **Held-out problems.** World k is ``generate_world(family, seed_k)`` with seeds drawn
+  from a stream of their own (``SeedSequence([TEST_STREAM, seed])``); any seed that
+  generated a training world of a model in use is skipped, so no test world was seen
+  in training. ``worlds=DIR`` uses the box-world files there and all their queries.
+* **Comparable times.** Runs are single-threaded (``torch.set_num_threads(1)``, and
+  ``threadpoolctl`` limits numpy's and scipy's BLAS/OpenMP pools to one thread); each
+  method first solves problem 0 once untimed, so JIT compilation and lazy imports are
+  not charged to the first run. The roadmap methods' time is ``timings["total"]`` of
+  the plan (sampling, prediction with features, connection, search).
+* **OMPL's budget sweep.** OMPL's PRM and PRM* stop at the first exact solution. One
+  run per problem at the largest budget gives every smaller budget b too: the run
+  succeeds within b iff it solved by time b, and then costs its solve time, else b.
+* **Sweeps stop early** at the first point whose success rate reaches ``stop_at``.
+* Every path found is checked by :func:`cprm.validation.validate_path` at a tenth of
+  the planner's resolution (outside the timing); ``runs.json`` records each run and
+  whether its path was valid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from threadpoolctl import threadpool_limits
+
+from cprm.bench.example import example_figure
+from cprm.bench.preset import BenchPreset
+from cprm.bench.problems import Problem, held_out_problems, problems_from_folder, training_world_seeds
+from cprm.bench.stats import RunRecord, aggregate, headline_table, summarize
+from cprm.collision import CollisionChecker
+from cprm.errors import CprmInputError
+from cprm.io import atomic_write_text, make_output_dir, write_json
+from cprm.learning.features import check_world
+from cprm.learning.model import CriticalityModel, load_model
+from cprm.planners.base import PRMConfig
+from cprm.planners.critical import critical_count
+from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, ROADMAP_METHODS, make
+from cprm.validation import validate_path
+
+
+@dataclass
+class Outcome:
+    success: bool
+    time_s: float
+    cost: float
+    path: np.ndarray
+    timings: dict[str, float]
+
+
+def run_roadmap(method: str, checker: CollisionChecker, problem: Problem, n: int, seed: int,
+                model: CriticalityModel | None) -> Outcome:
+    """Build ``method`` with budget n on a freshly prepared world and solve one problem.
+
+    The world's lazy collision structures are dropped first, so every run pays for its
+    own world preparation, as a planner facing a new world does.
+    """
+    checker.world.clear_caches()
+    config = PRMConfig(n=n, seed=seed, query_connection="global")
+    r = make(method, checker, config, model).plan(problem.start, problem.goal)
+    return Outcome(r.success, r.timings["total"], r.cost, r.path, r.timings)
+
+
+def run_seed(seed: int, problem: int, point: int, method: int) -> int:
+    """A run's seed, a pure function of where it sits in the benchmark."""
+    return int(np.random.SeedSequence([seed, problem, point, method]).generate_state(1)[0])
+
+
+
+
+def _check_methods(methods: list[str], preset: BenchPreset) -> list[str]:
+    if not methods:
+        raise CprmInputError("no methods to benchmark")
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
+    repeated = sorted({m for m in methods if methods.count(m) > 1})
+    if repeated:
+        raise CprmInputError(f"method {repeated[0]!r} is listed twice")
+    missing = [m for m in methods if m in ROADMAP_METHODS and m not in preset.sweeps]
+    if missing:
+        raise CprmInputError(f"bench preset {preset.name} has no sweep for method {missing[0]!r}")
+    no_model = [m for m in methods if m in LEARNED and m not in preset.models]
+    if no_model:
+        raise CprmInputError(f"bench preset {preset.name} names no model for method {no_model[0]!r} (add it to [models])")
+    return methods
+
+
+@dataclass
+class BenchResult:
+    results: dict[str, Any]
+    summary: dict[str, Any]
+    runs: list[dict[str, Any]]
+    skipped: dict[str, str]
+    files: list[Path]
+    table: str
+
+
+def run_benchmark(
+    preset: BenchPreset,
+    out: str | Path,
+    methods: list[str] | None = None,
+    problems: int | None = None,
+    seed: int = 0,
+    worlds: str | Path | None = None,
+    sweep_override: list[int] | None = None,
+    progress: Callable[[str], None] = print,
+) -> BenchResult:
+    """Run the benchmark and write results.json, summary.json, runs.json, ompl.log and plots
+    (with the Fig. 2 example on problem 0 when a learned method ran on generated worlds)."""
+    from cprm.bench.ompl_log import write_ompl_log
+    from cprm.bench.plots import plot_benchmark
+    from cprm.planners.ompl import OMPL_MISSING, ompl_available
+
+    out_dir = Path(out)
+    methods = _check_methods(list(methods or [m for m in METHODS if m in preset.sweeps or m in OMPL_METHODS]), preset)
+    skipped: dict[str, str] = {}
+    if not ompl_available():
+        for m in [m for m in methods if m in OMPL_METHODS]:
+            skipped[m] = OMPL_MISSING
+            progress(f"skipping {m}: {OMPL_MISSING}")
+        methods = [m for m in methods if m not in OMPL_METHODS]
+        if not methods:
+            raise CprmInputError(f"nothing left to benchmark: {OMPL_MISSING}")
+    loaded: dict[str, CriticalityModel] = {}
+    for name in {preset.models[m] for m in methods if m in LEARNED}:
+        loaded[name] = load_model(name)
+    models = {m: loaded[preset.models[m]] for m in methods if m in LEARNED}
+    if worlds is not None:
+        probs = problems_from_folder(worlds)[: problems or None]
+    else:
+        probs = held_out_problems(preset.family, problems or preset.problems, seed, preset.params,
+                                  training_world_seeds(list(models.values())))
+    sweeps = {m: list(sweep_override or preset.sweeps[m]) for m in methods if m in ROADMAP_METHODS}
+    checkers = _check_problems(probs, models, sweeps, preset)
+    make_output_dir(out_dir)
+    torch_threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    blas = threadpool_limits(limits=1)  # BLAS/OpenMP pools of numpy and scipy
+    records: list[RunRecord] = []
+    runs: list[dict[str, Any]] = []
+    ompl_runs: dict[str, list[dict[str, Any]]] = {}
+    t_bench = time.perf_counter()
+    try:
+        for method in methods:
+            mi = METHODS.index(method)  # a method's run seeds do not depend on which others run
+            t_method = time.perf_counter()
+            if method in OMPL_METHODS:
+                _run_ompl(method, mi, probs, checkers, preset.ompl_budgets, seed, records, runs, ompl_runs)
+            else:
+                model = models.get(method)
+                run_roadmap(method, checkers[0], probs[0], sweeps[method][0], run_seed(seed, 0, 0, mi), model)  # warm-up
+                for pi, n in enumerate(sweeps[method]):
+                    ok = 0
+                    for k, (prob, checker) in enumerate(zip(probs, checkers)):
+                        o = run_roadmap(method, checker, prob, n, run_seed(seed, k, pi, mi), model)
+                        _record(method, n, k, o, prob, checker, records, runs)
+                        ok += o.success
+                    if ok >= preset.stop_at * len(probs):
+                        break
+            progress(f"{method:15s} done in {time.perf_counter() - t_method:7.1f} s")
+    finally:
+        torch.set_num_threads(torch_threads)
+        blas.restore_original_limits()
+    results = aggregate(records, len(probs))
+    summary = summarize(results)
+    files = [write_json(out_dir / "results.json", results), write_json(out_dir / "summary.json", summary)]
+    meta = {"preset": dataclasses.asdict(preset), "seed": seed, "methods": methods, "skipped": skipped,
+            "problems": [p.label for p in probs], "wall_s": time.perf_counter() - t_bench,
+            "models": {m: {"name": mod.name, "preset": mod.preset.name} for m, mod in models.items()}, "runs": runs}
+    files.append(write_json(out_dir / "runs.json", meta))
+    log_planners: dict[str, list[dict[str, Any]]] = {}
+    for r in runs:
+        if r["method"] in ROADMAP_METHODS:
+            log_planners.setdefault(f"{r['method']}_n{r['n']}", []).append(
+                {"time": r["time_s"], "solved": r["success"], "solution length": r["cost"],
+                 "solution segments": r["segments"]})
+    log_planners.update(ompl_runs)
+    if log_planners:
+        limit = max(preset.ompl_budgets) if ompl_runs else max(r["time_s"] for r in runs)
+        files.append(write_ompl_log(out_dir / "ompl.log", f"cprm_{preset.name}", log_planners, limit, seed=seed,
+                                    setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
+    files += plot_benchmark(results, out_dir)
+    if models and worlds is None:
+        files.append(example_figure(preset, probs[0], models.get("critical") or next(iter(models.values())), out_dir, seed))
+    table = headline_table(results, summary)
+    atomic_write_text(out_dir / "headline.md", table + "\n")
+    files.append(out_dir / "headline.md")
+    invalid = sum(1 for r in runs if r["success"] and not r["valid"])
+    if invalid:
+        progress(f"warning: {invalid} returned paths failed independent validation (see runs.json)")
+    return BenchResult(results, summary, runs, skipped, files, table)
+
+
+def _check_problems(probs: list[Problem], models: dict[str, CriticalityModel], sweeps: dict[str, list[int]],
+                    preset: BenchPreset) -> list[CollisionChecker]:
+    """Refuse, before any timed run, what some run would refuse later: a model that does
+    not fit a world, a stored query in collision, a budget n <= λ·log n."""
+    checkers = []
+    for p in probs:
+        try:
+            checker = CollisionChecker.point_robot(p.world)
+            checker.check_free(p.start, "start")
+            checker.check_free(p.goal, "goal")
+            for model in models.values():
+                check_world(model.spec, p.world)
+        except CprmInputError as exc:
+            raise CprmInputError(f"{p.label}: {exc}") from None
+        checkers.append(checker)
+    for m, values in sweeps.items():
+        if m in models:
+            for n in values + [preset.example["critical_n"]]:
+                critical_count(n, models[m].preset.planner.lam)
+    return checkers
+
+
+def _record(method: str, sweep: float, k: int, o: Outcome, prob: Problem, checker: CollisionChecker,
+            records: list[RunRecord], runs: list[dict[str, Any]]) -> None:
+    valid = True
+    if o.success:
+        valid = validate_path(prob.world, checker.space, o.path, resolution=checker.resolution / 10).valid
+    cost = o.cost if o.success else math.inf
+    records.append(RunRecord(method, sweep, k, bool(o.success), float(o.time_s), float(cost)))
+    runs.append({"method": method, "n": sweep, "problem": k, "success": bool(o.success), "time_s": float(o.time_s),
+                 "cost": float(cost) if o.success else None, "valid": bool(valid),
+                 "segments": max(len(o.path) - 1, 0) if o.success else None,
+                 "timings": {key: float(v) for key, v in o.timings.items()}})
+
+
+def _run_ompl(method: str, mi: int, probs: list[Problem], checkers: list[CollisionChecker], budgets: list[float],
+              seed: int, records: list[RunRecord], runs: list[dict[str, Any]],
+              ompl_runs: dict[str, list[dict[str, Any]]]) -> None:
+    from cprm.planners.ompl import OMPLConfig
+
+    limit = max(budgets)
+    make(method, checkers[0], OMPLConfig(time_limit=min(limit, 0.05), seed=1)).plan(probs[0].start, probs[0].goal)
+    ompl_runs[method] = []
+    for k, (prob, checker) in enumerate(zip(probs, checkers)):
+        checker.world.clear_caches()
+        cfg = OMPLConfig(time_limit=limit, seed=1 + run_seed(seed, k, 0, mi) % (2**31 - 2))
+        r = make(method, checker, cfg).plan(prob.start, prob.goal)
+        ompl_runs[method].append(r.to_run())
+        t = r.timings["total"]
+        for b in budgets:
+            solved = r.success and t <= b
+            o = Outcome(solved, t if solved else b, r.cost if solved else math.inf, r.path if solved else r.path[:0],
+                        {"total": t if solved else b})
+            _record(method, b, k, o, prob, checker, records, runs)
+
+
+
+

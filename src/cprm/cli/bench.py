@@ -1,0 +1,118 @@
+"""``cprm bench``, ``plot-bench`` and ``demo``: the paper's comparison on held-out worlds."""
+
+from __future__ import annotations
+
+import platform
+from pathlib import Path
+
+import click
+
+from cprm.cli.app import command
+from cprm.errors import CprmInputError
+from cprm.io import atomic_write_text
+
+
+def _int_list(text: str | None, what: str) -> list[int] | None:
+    if text is None:
+        return None
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise CprmInputError(f"{what} {text!r} must be comma-separated integers, e.g. 20,50,100") from None
+    if not values or any(v < 2 for v in values) or sorted(values) != values:
+        raise CprmInputError(f"{what} {text!r} must be ascending integers >= 2")
+    return values
+
+
+def _report(folders: list[tuple[str, Path]], command: str, out: Path) -> Path:
+    """A Markdown report: the headline tables and plots of each benchmark folder."""
+    import torch
+
+    from cprm.bench.stats import headline_table, load_run
+
+    lines = [
+        "# cprm benchmark report", "",
+        f"Command: `{command}`", "",
+        f"Machine: {platform.machine()}, {platform.processor() or 'cpu'}; Python {platform.python_version()}; "
+        f"torch {torch.__version__}; every run single-threaded.", "",
+        "Time to a success level is the mean computation time (sampling, prediction, connection, search) "
+        "at which the success rate first reaches it, interpolated in log time between sweep points; "
+        "speedup = uniform's time / the method's.", "",
+    ]
+    for name, folder in folders:
+        results, summary = load_run(folder)
+        rel = folder.relative_to(out) if folder != out else Path(".")
+        lines += [f"## {name}: {results['problems']} problems", "", headline_table(results, summary), ""]
+        for png in ("success_vs_time.png", "cost_vs_time.png", "example.png"):
+            if (folder / png).exists():
+                lines.append(f"![{png}]({(rel / png).as_posix()})")
+        lines.append("")
+    path = out / "report.md"
+    atomic_write_text(path, "\n".join(lines) + "\n")
+    return path
+
+
+def _bench(preset_name: str, out: Path, methods: list[str] | None, problems: int | None, seed: int,
+           worlds: str | None, n: list[int] | None) -> None:
+    from cprm.bench.preset import load_bench_preset
+    from cprm.bench.runner import run_benchmark
+
+    result = run_benchmark(load_bench_preset(preset_name), out, methods=methods, problems=problems, seed=seed,
+                           worlds=worlds, sweep_override=n, progress=click.echo)
+    click.echo(result.table)
+
+
+@command()
+@click.option("--preset", "preset_name", default="narrow2d", show_default=True, help="Bench preset name or .toml file.")
+@click.option("--problems", type=int, default=None, help="Number of held-out problems (default: the preset's).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--out", required=True, type=click.Path(file_okay=False))
+@click.option("--worlds", type=str, default=None, help="Use the box-world files (and their queries) in this folder.")
+@click.option("--methods", type=str, default=None, help="Comma-separated subset of the methods.")
+@click.option("--n", "n_sweep", type=str, default=None, help="Sample budgets for every roadmap method, e.g. 20,50,100.")
+def bench(preset_name: str, problems: int | None, seed: int, out: str, worlds: str | None, methods: str | None,
+          n_sweep: str | None) -> None:
+    """Benchmark uniform, hybrid, Critical PRM variants and OMPL on the same held-out problems."""
+    if problems is not None and problems < 1:
+        raise CprmInputError(f"--problems must be >= 1, got {problems}")
+    chosen = [m.strip() for m in methods.split(",") if m.strip()] if methods else None
+    _bench(preset_name, Path(out), chosen, problems, seed, worlds, _int_list(n_sweep, "--n"))
+    click.echo(f"wrote {out}/results.json, summary.json, runs.json, ompl.log, headline.md and plots")
+
+
+@command("plot-bench")
+@click.argument("run_dir", type=str)
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="Where the plots go (default: RUN_DIR).")
+def plot_bench(run_dir: str, out: str | None) -> None:
+    """Draw success and cost against time from a benchmark folder's results.json."""
+    from cprm.bench.plots import plot_benchmark
+    from cprm.bench.stats import headline_table, load_run
+
+    results, summary = load_run(run_dir)
+    for path in plot_benchmark(results, out or run_dir):
+        click.echo(f"wrote {path}")
+    click.echo(headline_table(results, summary))
+
+
+@command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="runs/demo", show_default=True)
+@click.option("--full", is_flag=True, help="The paper-size benchmark: narrow2d and narrow3d, 50 problems each.")
+@click.option("--problems", type=int, default=None, help="Override the number of problems.")
+@click.option("--seed", type=int, default=0, show_default=True)
+def demo(out_dir: str, full: bool, problems: int | None, seed: int) -> None:
+    """The main job: Critical PRM against the baselines on held-out worlds, with the shipped models."""
+    if problems is not None and problems < 1:
+        raise CprmInputError(f"--problems must be >= 1, got {problems}")
+    out = Path(out_dir)
+    if full:
+        folders = [("narrow2d", out / "narrow2d"), ("narrow3d", out / "narrow3d")]
+        for name, folder in folders:
+            click.echo(f"== {name} ==")
+            _bench(name, folder, None, problems, seed, None, None)
+    else:
+        folders = [("narrow2d (demo)", out)]
+        _bench("demo", out, None, problems, seed, None, None)
+    command = "cprm demo" + (" --full" if full else "") + (f" --problems {problems}" if problems else "")
+    report = _report(folders, command, out)
+    click.echo(f"\nreport: {report}")
+    click.echo(f"files:  {out}/ (results.json, summary.json, runs.json, ompl.log, *.png)")

@@ -1,0 +1,154 @@
+"""``cprm plan``: one query with any planner of the registry, on any world file."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from typing import Any
+
+import click
+import numpy as np
+
+from cprm import __version__
+from cprm.cli.app import command, gamma_multiplier_option, options, parse_state, resolution_option
+from cprm.collision import CollisionChecker, CollisionConfig
+from cprm.errors import CprmInputError
+from cprm.io import check_figure_path, check_output_file, write_json
+from cprm.planners.base import PRMConfig, config_dict
+from cprm.planners.critical import CriticalConfig
+from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, make
+from cprm.roadmap import RoadmapConfig
+from cprm.robots import RigidBody
+from cprm.spaces import BoxSpace
+from cprm.worlds import BoxWorld, World, load_world
+
+
+def endpoints(world: World, start: str | None, goal: str | None, source: str) -> tuple[np.ndarray, np.ndarray, str]:
+    """Start and goal typed by the user, or the world's first stored query, with a label
+    that error messages put in front of them."""
+    if (start is None) != (goal is None):
+        raise CprmInputError("give both --start and --goal, or neither to use the world's first query")
+    if start is not None and goal is not None:
+        return parse_state(start, "start"), parse_state(goal, "goal"), ""
+    queries = world.queries if isinstance(world, BoxWorld) else []
+    if not queries:
+        raise CprmInputError(f"{source}: the world has no queries; pass --start and --goal")
+    return queries[0].start, queries[0].goal, f"{source}: query 0: "
+
+
+def make_checker(world: World, robot_radius: float | None, collision: CollisionConfig) -> CollisionChecker:
+    """A point robot, or a disc/sphere robot of ``robot_radius`` (obstacles grow by it)."""
+    if robot_radius is None:
+        return CollisionChecker.point_robot(world, collision)
+    if not (robot_radius > 0 and math.isfinite(robot_radius)):
+        raise CprmInputError(f"robot_radius must be a positive number, got {robot_radius}", field="robot_radius")
+    return CollisionChecker(world, BoxSpace(world.bounds), RigidBody.ball(robot_radius, world.dim), collision)
+
+
+def summary(result: Any, connection: str) -> str:
+    """One line: the outcome, the roadmap and the phases."""
+    t = result.timings
+    head = f"path found, cost {result.cost:.4f}, {len(result.path)} states" if result.success else "no path found"
+    if not hasattr(result, "roadmap"):  # an OMPL result
+        return f"{head}; {result.vertices} milestones, {result.edges} edges; time {t['total'] * 1e3:.1f} ms ({result.status})"
+    rm = result.roadmap
+    link = f"k={result.build.k}" if connection == "knearest" else f"r_n={result.build.radius:.4f}"
+    names = ("prepare", "sample", "predict", "connect", "link", "search")
+    phases = ", ".join(f"{k} {t[k] * 1e3:.1f} ms" for k in names if k in t)
+    return (f"{head}; roadmap {rm.n_nodes} nodes, {rm.n_edges} edges, {link}; {phases}; "
+            f"build {t['build'] * 1e3:.1f} ms + query {t['query'] * 1e3:.1f} ms = total {t['total'] * 1e3:.1f} ms")
+
+
+@command()
+@click.option("--world", "world_path", required=True, type=str, help="World file (.json, .yaml, .npz).")
+@click.option("--start", type=str, default=None, help="Start state, e.g. 0.05,0.5.")
+@click.option("--goal", type=str, default=None, help="Goal state.")
+@options(
+    click.option("--planner", type=click.Choice(METHODS), default="uniform", show_default=True),
+    click.option("--n", "n", type=int, default=2000, show_default=True, help="Roadmap samples."),
+    click.option("--seed", type=int, default=0, show_default=True),
+    click.option("--connection", type=click.Choice(["radius", "knearest"]), default="radius", show_default=True,
+                 help="How roadmap states connect: within PRM*'s r_n, or to the k nearest."),
+    gamma_multiplier_option,
+    click.option("--query-connection", type=click.Choice(["radius", "global"]), default=None,
+                 help="How start and goal join the roadmap (default: the planner's own; global for Critical PRM)."),
+    resolution_option,
+    click.option("--model", type=str, default=None, help="Criticality model for critical planners: shipped name or .pt file."),
+    click.option("--lam", type=float, default=None, help="λ: round(λ·log n) critical states (default: the model's)."),
+    click.option("--candidates-per-sample", "gamma", type=float, default=None,
+                 help="Γ: candidates predicted per roadmap sample (default: the model's)."),
+    click.option("--time-limit", type=float, default=1.0, show_default=True, help="OMPL planners' time budget (s)."),
+    click.option("--robot-radius", type=float, default=None,
+                 help="A disc robot of this radius (world units) instead of a point: obstacles grow by it."),
+)
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the result as JSON.")
+@click.option("--save-roadmap", is_flag=True, help="Put the roadmap's states and edges into the JSON (large).")
+@click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None, help="Draw the plan (.png, .svg, .pdf).")
+def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: int, seed: int, connection: str,
+         gamma_multiplier: float, query_connection: str | None, resolution: float | None, model: str | None,
+         lam: float | None, gamma: float | None, time_limit: float, robot_radius: float | None,
+         json_out: str | None, save_roadmap: bool, plot_out: str | None) -> None:
+    """Plan from start to goal in a world file."""
+    if json_out:
+        check_output_file(json_out)
+    if plot_out:
+        check_figure_path(plot_out)
+    if save_roadmap and not json_out:
+        raise CprmInputError("--save-roadmap needs --json")
+    if planner in LEARNED and model is None:
+        raise CprmInputError(f"planner {planner} needs --model (a shipped model such as narrow2d-local, or a .pt file)")
+    rcfg = RoadmapConfig(connection=connection, gamma_multiplier=gamma_multiplier)  # type: ignore[arg-type]
+    fields: dict[str, Any] = dict(n=n, seed=seed, roadmap=rcfg)
+    if query_connection is not None:
+        fields["query_connection"] = query_connection
+    config: Any
+    if planner in LEARNED:
+        config = CriticalConfig(gamma=gamma, lam=lam, **fields)
+    elif planner in OMPL_METHODS:
+        from cprm.planners.ompl import OMPLConfig
+
+        PRMConfig(**fields)  # the shared fields are checked alike for every planner
+        config = OMPLConfig(time_limit=time_limit, seed=max(seed, 1))
+    else:
+        config = PRMConfig(**fields)
+    collision = CollisionConfig(resolution=resolution)
+    world = load_world(world_path)
+    s, g, where = endpoints(world, start, goal, world_path)
+    checker = make_checker(world, robot_radius, collision)
+    try:
+        s = checker.check_free(s, "start")
+        g = checker.check_free(g, "goal")
+    except CprmInputError as exc:
+        raise CprmInputError(f"{where}{exc}") from None
+    loaded = None
+    if model is not None:
+        from cprm.learning.model import load_model
+
+        loaded = load_model(model)
+    chosen = make(planner, checker, config, loaded)
+    result = chosen.plan(s, g)
+    if json_out:
+        data = result.to_json(roadmap=save_roadmap) if hasattr(result, "roadmap") else result.to_json()
+        data.update(world=world_path, start=s.tolist(), goal=g.tolist(), config=config_dict(config),
+                    robot=checker.robot.to_dict(), collision_config=dataclasses.asdict(checker.config),
+                    cprm_version=__version__)
+        write_json(json_out, data)
+    if plot_out:
+        draw(plot_out, world, checker, result, planner, n, seed, s, g, getattr(chosen, "critical_", None))
+    click.echo(summary(result, connection))
+    sys.exit(0 if result.success else 1)
+
+
+def draw(out: str, world: World, checker: CollisionChecker, result: Any, planner: str, n: int, seed: int,
+         start: np.ndarray, goal: np.ndarray, highlight: np.ndarray | None) -> None:
+    from cprm.plots import plot_plan
+
+    status = f"cost {result.cost:.3f}" if result.success else "no path"
+    if hasattr(result, "roadmap"):
+        i, j, _ = result.roadmap.edges()
+        nodes, edges, budget = result.roadmap.nodes, np.column_stack([i, j]), f"n={n}"
+    else:
+        nodes, edges, budget = np.zeros((0, checker.space.dim)), np.zeros((0, 2), dtype=np.intp), "OMPL"
+    title = f"{planner}, {budget}, seed={seed}: {status}, {result.timings['total'] * 1e3:.0f} ms"
+    plot_plan(out, world, checker.space, nodes, edges, result.path, start, goal, title, highlight=highlight)

@@ -1,0 +1,45 @@
+"""``cprm world generate`` and ``cprm world show``."""
+
+from __future__ import annotations
+
+import click
+
+from cprm.cli.app import CprmGroup
+from cprm.errors import CprmInputError
+from cprm.io import check_figure_path, check_output_file
+from cprm.worlds import BoxWorld, generate_world, load_world, save_world
+from cprm.worlds.families import FAMILIES, parse_param_strings
+
+
+@click.group(cls=CprmGroup)
+def world() -> None:
+    """Generate and inspect worlds."""
+
+
+@world.command("generate")
+@click.option("--family", required=True, type=click.Choice(sorted(FAMILIES)))
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--param", "params", multiple=True, help="Family parameter key=value (repeatable).")
+@click.option("--out", required=True, type=click.Path(dir_okay=False))
+def world_generate(family: str, seed: int, params: tuple[str, ...], out: str) -> None:
+    """Generate a seeded world of FAMILY and save it (.json)."""
+    w = generate_world(family, seed, parse_param_strings(params))
+    if not out.lower().endswith(".json"):
+        raise CprmInputError(f"{out}: generated box worlds are saved as .json")
+    check_output_file(out)
+    save_world(w, out)
+    click.echo(f"wrote {out}: {family}, seed {seed}, {w.n_boxes} boxes")
+
+
+@world.command("show")
+@click.argument("world_path", metavar="WORLD")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Figure to write (.png, .svg, .pdf).")
+def world_show(world_path: str, out: str) -> None:
+    """Draw a world file (box world, ROS map, grid) with its stored queries."""
+    from cprm.plots import plot_world
+
+    check_figure_path(out)
+    w = load_world(world_path)
+    what = f"{w.n_boxes} boxes" if isinstance(w, BoxWorld) else f"grid {'x'.join(map(str, getattr(w, 'shape', ())))}"
+    plot_world(out, w, f"{world_path}: {what}")
+    click.echo(f"wrote {out}")

@@ -1,0 +1,173 @@
+"""A labelling job: everything that determines a labelled dataset, and the pure
+function that labels one of its worlds.
+
+Each world is labelled by a pure function of ``(job, world index)``: its seeds come
+from ``numpy.random.SeedSequence(job.seed, spawn_key=(index,))``, so any executor, in
+any order, produces the same arrays (see :mod:`cprm.labels.run`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cprm.collision import CollisionChecker, CollisionConfig
+from cprm.errors import CprmInputError
+from cprm.labels.criticality import CriticalityConfig, betweenness
+from cprm.planners.base import PRMConfig
+from cprm.planners.uniform import UniformPRM
+from cprm.roadmap import RoadmapConfig
+from cprm.worlds import BoxWorld, generate_world, load_box_world, make_params
+from cprm.worlds.families import get_family
+
+#: Default occupancy-grid cells per axis, by workspace dimension (the paper's appendix).
+DEFAULT_GRID_CELLS = {2: 100, 3: 36}
+
+
+#: Upper bound on grid cells per axis (a 3D grid of 400^3 bytes is 64 MB per world).
+MAX_GRID_CELLS = 400
+
+
+@dataclass
+class LabelJob:
+    """Everything that determines a labelled dataset."""
+
+    #: World family (ignored when ``world_files`` is given).
+    family: str = "narrow2d"
+    #: Family parameter overrides.
+    params: dict[str, Any] = field(default_factory=dict)
+    #: Number of worlds (ignored when ``world_files`` is given).
+    worlds: int = 1000
+    #: Roadmap samples per world.
+    n: int = 1000
+    #: Shortest-path roots per world (``None`` = n, exact).
+    roots: int | None = None
+    seed: int = 0
+    smoothing: bool = True
+    gamma_multiplier: float = 1.1
+    #: Motion-check resolution (``None`` = the checker's default for each world).
+    resolution: float | None = None
+    #: Worlds per shard.
+    shard_size: int = 50
+    #: Grid cells per axis (``None`` = 100 in 2D, 36 in 3D).
+    grid_cells: int | None = None
+    #: Box-world JSON files to label instead of a family, with their SHA-256 digests.
+    world_files: list[str] | None = None
+    world_digests: list[str] | None = None
+
+    @property
+    def n_worlds(self) -> int:
+        return len(self.world_files) if self.world_files is not None else self.worlds
+
+    @property
+    def n_shards(self) -> int:
+        return -(-self.n_worlds // self.shard_size)
+
+    def __post_init__(self) -> None:
+        """Reject a job that cannot run, before anything is written."""
+        if self.world_files is None:
+            get_family(self.family)
+            make_params(self.family, self.params)
+            if self.worlds < 1:
+                raise CprmInputError(f"worlds must be >= 1, got {self.worlds}", field="worlds")
+        elif not self.world_files:
+            raise CprmInputError("no world files to label", field="world_files")
+        if self.n < 1:
+            raise CprmInputError(f"n must be >= 1 (an empty roadmap has nothing to label), got {self.n}", field="n")
+        if self.roots is not None and not 1 <= self.roots <= self.n:
+            raise CprmInputError(f"roots m={self.roots} must satisfy 1 <= m <= n={self.n}", field="roots")
+        if self.shard_size < 1:
+            raise CprmInputError(f"shard_size must be >= 1, got {self.shard_size}", field="shard_size")
+        if self.seed < 0:
+            raise CprmInputError(f"seed must be non-negative, got {self.seed}", field="seed")
+        if self.grid_cells is not None and not 1 <= self.grid_cells <= MAX_GRID_CELLS:
+            raise CprmInputError(f"grid_cells must lie in 1..{MAX_GRID_CELLS}, got {self.grid_cells}", field="grid_cells")
+        RoadmapConfig(gamma_multiplier=self.gamma_multiplier)
+        CollisionConfig(resolution=self.resolution)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def world_seeds(job: LabelJob, index: int) -> tuple[int, int, int]:
+    """Seeds of world ``index``: (world generator, roadmap sampler, root choice)."""
+    state = np.random.SeedSequence(job.seed, spawn_key=(index,)).generate_state(3)
+    return int(state[0]), int(state[1]), int(state[2])
+
+
+def file_digest(path: str | os.PathLike) -> str:
+    """SHA-256 of a file, so a resumed job notices changed world files."""
+    import hashlib
+
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise CprmInputError(f"{path}: cannot read world file ({exc.strerror})") from None
+
+
+def world_files_job(folder: str | os.PathLike, **fields: Any) -> LabelJob:
+    """A job labelling every ``*.json`` box world in ``folder`` (sorted by name; id = position)."""
+    root = Path(folder)
+    if not root.is_dir():
+        raise CprmInputError(f"--world-files {root}: not a folder")
+    files = sorted(str(p.resolve()) for p in root.glob("*.json"))
+    if not files:
+        raise CprmInputError(f"--world-files {root}: holds no .json world files")
+    dims: dict[int, str] = {}
+    for path in files:
+        dims.setdefault(load_box_world(path).dim, path)  # a bad file fails here, before anything is written
+    if len(dims) > 1:
+        (d1, f1), (d2, f2) = sorted(dims.items())[:2]
+        raise CprmInputError(f"--world-files {root}: mixes {d1}D worlds ({f1}) and {d2}D worlds ({f2}); label them separately")
+    return LabelJob(world_files=files, world_digests=[file_digest(p) for p in files], **fields)
+
+
+def load_job_world(job: LabelJob, index: int) -> BoxWorld:
+    """The world with id ``index`` of a job."""
+    if job.world_files is not None:
+        return load_box_world(job.world_files[index])
+    return generate_world(job.family, world_seeds(job, index)[0], job.params)
+
+
+def label_world(job: LabelJob, index: int) -> dict[str, Any]:
+    """Build and label world ``index``; a pure function of its arguments."""
+    seed_world, seed_roadmap, seed_roots = world_seeds(job, index)
+    world = load_job_world(job, index)
+    if job.world_files is not None:
+        seed_world = world.seed if world.seed is not None else -1  # the file's own seed, if it has one
+    try:
+        checker = CollisionChecker.point_robot(world, CollisionConfig(resolution=job.resolution))
+        config = PRMConfig(n=job.n, seed=seed_roadmap, roadmap=RoadmapConfig(gamma_multiplier=job.gamma_multiplier))
+        roadmap = UniformPRM(checker, config).build().roadmap_
+        assert roadmap is not None
+        labels = betweenness(roadmap, CriticalityConfig(job.roots, job.smoothing), np.random.default_rng(seed_roots))
+        grid = world.rasterize(job.grid_cells or DEFAULT_GRID_CELLS[world.dim])
+    except CprmInputError as exc:
+        source = job.world_files[index] if job.world_files is not None else f"world {index}"
+        raise CprmInputError(f"{source}: {exc}") from None
+    exact = world.exact if world.exact is not None else np.zeros(0)
+    return {
+        "family": world.family or "",
+        "params": json.dumps(world.params, sort_keys=True),
+        "world_id": np.int64(index),
+        "world_seed": np.int64(seed_world),
+        "states": roadmap.nodes,
+        "scores": labels.scores,
+        "bounds": world.bounds,
+        "box_min": world.mins,
+        "box_max": world.maxs,
+        "exact": exact,
+        "grid": grid.blocked.astype(np.uint8),
+        "grid_resolution": np.float64(grid.resolution),
+    }
+
+
+def label_world_from_dict(job: dict[str, Any], index: int) -> dict[str, Any]:
+    """Process-pool and Ray entry point (plain data crosses process boundaries)."""
+    return label_world(LabelJob(**job), index)

@@ -1,0 +1,243 @@
+"""Experiment presets: features, network, Critical PRM constants, data and training.
+
+One TOML file per paper experiment lives in ``cprm/presets/`` (package data), with the
+numbers of the paper's appendix: Γ = 10 everywhere, λ = 2 in 2D and 10 in 3D, a 10²
+patch of a 100² grid in 2D and a 12³ patch of a 36³ grid in 3D, and the listed
+architectures. A preset is plain data: the checkpoint stores it whole, so a model
+carries everything needed to rebuild its network and features.
+
+>>> p = load_preset("narrow2d-local")
+>>> p.features.kind, p.features.patch, p.network.hidden, p.planner.lam
+('local', 10, [2048, 1024, 512], 2.0)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from cprm.errors import CprmInputError
+from cprm.io import is_int, read_toml, shipped_names
+
+ORIENTATIONS = ("none", "se2", "se3")
+
+
+
+
+@dataclass
+class FeatureSpec:
+    """What the network sees of a state and its world."""
+
+    #: ``"exact"``: the family's exact world vector and the state; ``"local"``: an
+    #: occupancy patch around the state, its offset inside its cell and orientation.
+    kind: Literal["exact", "local"] = "local"
+    #: Workspace dimension (2 or 3).
+    dim: int = 2
+    #: Coarse grid cells per axis of the whole world (local features).
+    grid_cells: int = 100
+    #: Patch cells per axis, centred on the state's cell (local features).
+    patch: int = 10
+    #: Length of the exact world vector (exact features).
+    exact_size: int = 6
+    #: Orientation encoding appended for rigid bodies: none, se2 (cos θ, sin θ) or se3
+    #: (the unit quaternion with qw >= 0).
+    orientation: str = "none"
+
+    def check(self, where: str = "features") -> None:
+        if self.kind not in ("exact", "local"):
+            raise CprmInputError(f"{where}.kind must be 'exact' or 'local', got {self.kind!r}")
+        for name in ("grid_cells", "patch", "exact_size"):
+            if not is_int(getattr(self, name)):
+                raise CprmInputError(f"{where}.{name} must be an integer, got {getattr(self, name)!r}")
+        if self.dim not in (2, 3):
+            raise CprmInputError(f"{where}.dim must be 2 or 3, got {self.dim!r}")
+        if self.orientation not in ORIENTATIONS:
+            raise CprmInputError(f"{where}.orientation must be one of {ORIENTATIONS}, got {self.orientation!r}")
+        if self.kind == "local" and not (1 <= self.patch <= self.grid_cells):
+            raise CprmInputError(f"{where}: patch={self.patch} must lie in 1..grid_cells={self.grid_cells}")
+        if self.kind == "exact" and self.exact_size < 1:
+            raise CprmInputError(f"{where}.exact_size must be >= 1, got {self.exact_size}")
+
+    @property
+    def patch_size(self) -> int:
+        """Number of patch cells (0 for exact features)."""
+        return self.patch**self.dim if self.kind == "local" else 0
+
+    @property
+    def orientation_size(self) -> int:
+        return {"none": 0, "se2": 2, "se3": 4}[self.orientation]
+
+    @property
+    def vector_size(self) -> int:
+        """Features after the patch: cell offset (local) or exact vector and position."""
+        base = self.dim if self.kind == "local" else self.exact_size + self.dim
+        return base + self.orientation_size
+
+    @property
+    def size(self) -> int:
+        """Total feature length: ``patch_size + vector_size``."""
+        return self.patch_size + self.vector_size
+
+
+@dataclass
+class NetworkConfig:
+    """A network of the appendix: an MLP, or convolutions followed by an MLP."""
+
+    #: ``"mlp"`` or ``"conv"`` (convolutions over the patch; needs local features).
+    type: Literal["mlp", "conv"] = "mlp"
+    #: Hidden widths of the MLP (for ``conv``: of the fully connected layers after it).
+    hidden: list[int] = field(default_factory=lambda: [2048, 1024, 512])
+    #: Output channels of each convolution (``conv`` only).
+    channels: list[int] = field(default_factory=list)
+    #: Kernel side of each convolution (one per entry of ``channels``).
+    kernels: list[int] = field(default_factory=list)
+    #: Max-pool side after each convolution (1 = none).
+    pools: list[int] = field(default_factory=list)
+    #: Dropout after every hidden layer.
+    dropout: float = 0.1
+
+    def check(self, features: FeatureSpec, where: str = "network") -> None:
+        if self.type not in ("mlp", "conv"):
+            raise CprmInputError(f"{where}.type must be 'mlp' or 'conv', got {self.type!r}")
+        for name in ("hidden", "channels", "kernels", "pools"):
+            if any(not is_int(v) or v < 1 for v in getattr(self, name)):
+                raise CprmInputError(f"{where}.{name} must be positive integers, got {getattr(self, name)}")
+        if not 0 <= self.dropout < 1:
+            raise CprmInputError(f"{where}.dropout must lie in [0, 1), got {self.dropout}")
+        if self.type == "conv":
+            if features.kind != "local":
+                raise CprmInputError(f"{where}: a conv network needs local (patch) features")
+            if not self.channels or len(self.kernels) != len(self.channels):
+                raise CprmInputError(f"{where}: conv needs one kernel per channel entry, got {self.channels} / {self.kernels}")
+            if self.pools and len(self.pools) != len(self.channels):
+                raise CprmInputError(f"{where}.pools needs one entry per convolution, got {self.pools}")
+
+
+@dataclass
+class PlannerPreset:
+    """Critical PRM's constants (Algorithm 1)."""
+
+    #: Γ: candidates per roadmap sample whose criticality is predicted.
+    gamma: float = 10.0
+    #: λ: λ·log n critical states are drawn.
+    lam: float = 2.0
+    #: Connection radius of the critical states (``None`` = all states); a planner
+    #: config's own ``critical_radius`` overrides it.
+    critical_radius: float | None = None
+    #: PRM* radius multiplier of the uniform states (unless the planner config gives a
+    #: ``RoadmapConfig``).
+    gamma_multiplier: float = 1.1
+
+
+@dataclass
+class DatasetPreset:
+    """How the training labels are made (``cprm label`` arguments)."""
+
+    family: str = "narrow2d"
+    worlds: int = 1000
+    n: int = 1000
+    roots: int | None = None
+    seed: int = 0
+
+
+@dataclass
+class TrainConfig:
+    """Training hyperparameters."""
+
+    epochs: int = 60
+    batch_size: int = 256
+    lr: float = 1e-3
+    weight_decay: float = 0.0
+    #: Stop after this many epochs without a better validation loss.
+    patience: int = 8
+    #: Fraction of the worlds held out for validation (split by world).
+    val_fraction: float = 0.1
+    #: Balanced batches per epoch (``None`` = enough to see every critical state once).
+    batches_per_epoch: int | None = None
+    seed: int = 0
+
+    def check(self, where: str = "training") -> None:
+        for name in ("epochs", "batch_size", "patience"):
+            if not is_int(getattr(self, name)) or getattr(self, name) < 1:
+                raise CprmInputError(f"{where}.{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        if self.batch_size % 2:
+            raise CprmInputError(f"{where}.batch_size must be even (half critical, half not), got {self.batch_size}")
+        if not self.lr > 0:
+            raise CprmInputError(f"{where}.lr must be positive, got {self.lr}")
+        if not 0 < self.val_fraction < 1:
+            raise CprmInputError(f"{where}.val_fraction must lie in (0, 1), got {self.val_fraction}")
+        if self.batches_per_epoch is not None and self.batches_per_epoch < 1:
+            raise CprmInputError(f"{where}.batches_per_epoch must be >= 1, got {self.batches_per_epoch}")
+
+
+@dataclass
+class Preset:
+    """One paper experiment's settings."""
+
+    name: str
+    family: str
+    features: FeatureSpec = field(default_factory=FeatureSpec)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    planner: PlannerPreset = field(default_factory=PlannerPreset)
+    dataset: DatasetPreset = field(default_factory=DatasetPreset)
+    training: TrainConfig = field(default_factory=TrainConfig)
+
+    def check(self) -> None:
+        self.features.check()
+        self.network.check(self.features)
+        self.training.check()
+        if not self.planner.gamma >= 1:
+            raise CprmInputError(f"planner.gamma (Γ) must be >= 1, got {self.planner.gamma}")
+        if not self.planner.lam > 0:
+            raise CprmInputError(f"planner.lam (λ) must be positive, got {self.planner.lam}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "preset") -> Preset:
+        """Build and check a preset, naming the file and key of any bad entry."""
+        sections = {"features": FeatureSpec, "network": NetworkConfig, "planner": PlannerPreset,
+                    "dataset": DatasetPreset, "training": TrainConfig}
+        top = {"name", "family", *sections}
+        unknown = sorted(set(data) - top)
+        if unknown:
+            raise CprmInputError(f"{source}: unknown key {unknown[0]!r} (expected {sorted(top)})")
+        for key in ("name", "family"):
+            if not isinstance(data.get(key), str):
+                raise CprmInputError(f"{source}: {key!r} must be a string")
+        parts: dict[str, Any] = {}
+        for key, kind in sections.items():
+            raw = data.get(key, {})
+            if not isinstance(raw, dict):
+                raise CprmInputError(f"{source}: [{key}] must be a table")
+            names = {f.name for f in dataclasses.fields(kind)}
+            bad = sorted(set(raw) - names)
+            if bad:
+                raise CprmInputError(f"{source}: unknown key {key}.{bad[0]} (expected one of {sorted(names)})")
+            parts[key] = kind(**raw)
+        try:
+            preset = cls(name=data["name"], family=data["family"], **parts)
+            preset.check()
+        except CprmInputError as exc:
+            raise CprmInputError(f"{source}: {exc}") from None
+        except TypeError as exc:  # e.g. a list where a number belongs
+            raise CprmInputError(f"{source}: {exc}") from None
+        return preset
+
+
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped with cprm."""
+    return shipped_names("cprm.presets")
+
+
+
+
+def load_preset(name_or_path: str | Path) -> Preset:
+    """A shipped preset by name (``narrow2d-local``), or a TOML file by path."""
+    data, source = read_toml(name_or_path, "cprm.presets", "preset")
+    return Preset.from_dict(data, source)

@@ -1,0 +1,77 @@
+"""Regenerate the shipped models from scratch: label, train, evaluate.
+
+``cprm train-default`` runs this. For each shipped preset it labels the preset's
+training dataset (``<data>/<family>``, seed 0) and a held-out one (``<data>/<family>-test``,
+100 worlds from seed 1, a disjoint seed stream) unless they exist, trains the network,
+saves it as float16 into ``<out>/<preset>.pt``, and evaluates it on the held-out worlds.
+Labelling resumes, so an interrupted run picks up where it stopped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from cprm.errors import CprmInputError
+from cprm.labels.job import LabelJob
+from cprm.labels.run import run_label_job
+from cprm.labels.store import MANIFEST, first_difference, read_manifest, shard_path
+from cprm.learning.evaluation import RankingScores, evaluate, held_out_worlds
+from cprm.learning.preset import Preset, load_preset
+from cprm.learning.training import TrainReport, load_labelled_states, train_model
+
+#: Where the shipped models live (package data).
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+#: The models cprm ships, in training order.
+SHIPPED = ("narrow2d-local", "narrow2d-exact", "narrow3d-local", "narrow3d-exact")
+#: Held-out evaluation worlds per family (seed ``HELD_OUT_SEED``).
+HELD_OUT_WORLDS = 100
+HELD_OUT_SEED = 1
+
+
+@dataclass
+class DefaultModel:
+    name: str
+    path: Path
+    report: TrainReport
+    evaluation: list[RankingScores]
+
+
+def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
+    """The label job behind a preset's training (or held-out) dataset."""
+    d = preset.dataset
+    if held_out:
+        return LabelJob(family=d.family, worlds=HELD_OUT_WORLDS, n=d.n, roots=d.roots, seed=HELD_OUT_SEED)
+    return LabelJob(family=d.family, worlds=d.worlds, n=d.n, roots=d.roots, seed=d.seed)
+
+
+def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:
+    """Label ``job`` into ``folder``. A finished dataset of the same job is reused (even if
+    cprm's code changed since: its labels are what that job made), one of another job is
+    refused, and a partial one is resumed (which refuses other code, as `cprm label` does)."""
+    if (folder / MANIFEST).exists():
+        manifest = read_manifest(folder)
+        differs = first_difference(manifest["config"], job.to_dict())
+        if differs:
+            raise CprmInputError(f"{folder}: holds a different dataset ({differs}); move it away or pass another --data-dir")
+        if all(shard_path(folder, k).exists() for k in range(job.n_shards)):
+            return folder
+    run_label_job(job, folder, progress=progress)
+    return folder
+
+
+def train_default(data_dir: str | Path, out_dir: str | Path, names: tuple[str, ...] = SHIPPED,
+                  device: str = "cpu", progress: bool = True) -> list[DefaultModel]:
+    """Label (if needed), train, save and evaluate each named shipped model."""
+    data, out = Path(data_dir), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    done = []
+    for name in names:
+        preset = load_preset(name)
+        train_dir = ensure_dataset(dataset_job(preset), data / preset.dataset.family, progress)
+        test_dir = ensure_dataset(dataset_job(preset, held_out=True), data / f"{preset.dataset.family}-test", progress)
+        model, report = train_model(preset, load_labelled_states(train_dir, preset), device=device, progress=progress)
+        model.info["evaluation"] = [r.to_dict() for r in evaluate(model, held_out_worlds(test_dir))]
+        path = model.save(out / f"{name}.pt", half=True)
+        done.append(DefaultModel(name, path, report, [RankingScores(**r) for r in model.info["evaluation"]]))
+    return done

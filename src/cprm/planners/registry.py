@@ -1,0 +1,94 @@
+"""The one place that maps a planner's name to the planner.
+
+``make(name, checker, config, model)`` builds any of them; the CLI, the benchmark and
+Python callers all go through it, so a name means the same planner everywhere.
+
+=================  =====================================================  ===========
+name               planner                                                needs
+=================  =====================================================  ===========
+``uniform``        :class:`UniformPRM` (PRM* r_n or k-nearest)
+``hybrid``         :class:`HybridPRM` (Exp3 over uniform, Gaussian, RBB)
+``critical``       :class:`CriticalPRM`, critical states linked globally  a model
+``critical-local`` :class:`CriticalPRM`, critical states within r_n only  a model
+``critical-exact`` :class:`CriticalPRM` with an exact-input model         exact model
+``ompl-prm``       OMPL's PRM with cprm's checker                         ``ompl``
+``ompl-prmstar``   OMPL's PRM* with cprm's checker                        ``ompl``
+=================  =====================================================  ===========
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING, Any, Protocol
+
+from numpy.typing import ArrayLike
+
+from cprm.collision import CollisionChecker
+from cprm.errors import CprmInputError
+from cprm.planners.base import PRMConfig
+from cprm.planners.critical import CriticalConfig, CriticalPRM
+from cprm.planners.hybrid import HybridConfig, HybridPRM
+from cprm.planners.uniform import UniformPRM
+
+if TYPE_CHECKING:
+    from cprm.learning.model import CriticalityModel
+    from cprm.planners.ompl import OMPLConfig
+
+ROADMAP_METHODS = ("uniform", "hybrid", "critical", "critical-local", "critical-exact")
+OMPL_METHODS = ("ompl-prm", "ompl-prmstar")
+METHODS = ROADMAP_METHODS + OMPL_METHODS
+#: Methods that need a criticality model.
+LEARNED = ("critical", "critical-local", "critical-exact")
+
+
+class Planner(Protocol):
+    """What every planner offers: a name and one query at a time."""
+
+    name: str
+
+    def plan(self, start: ArrayLike, goal: ArrayLike) -> Any: ...
+
+
+def check_method(name: str) -> str:
+    """``name`` if it is a planner, or a clear error listing them."""
+    if name not in METHODS:
+        raise CprmInputError(f"unknown planner {name!r}; planners: {', '.join(METHODS)}", field="planner")
+    return name
+
+
+def make(
+    name: str,
+    checker: CollisionChecker,
+    config: PRMConfig | OMPLConfig | None = None,
+    model: CriticalityModel | None = None,
+) -> Planner:
+    """The planner called ``name`` on ``checker``'s world.
+
+    Roadmap planners take a :class:`PRMConfig` (a plain one gets each planner's own
+    defaults for its extra fields); the OMPL planners take an ``OMPLConfig`` (or a
+    ``PRMConfig``, whose seed they use). Learned planners need ``model``.
+    """
+    check_method(name)
+    if name in OMPL_METHODS:
+        from cprm.planners.ompl import OMPLConfig, OMPLPlanner
+
+        kind = name.removeprefix("ompl-")
+        if isinstance(config, OMPLConfig):
+            return OMPLPlanner(checker, dataclasses.replace(config, planner=kind))  # type: ignore[arg-type]
+        seed = max(config.seed, 1) if isinstance(config, PRMConfig) else 1
+        return OMPLPlanner(checker, OMPLConfig(kind, seed=seed))  # type: ignore[arg-type]
+    if config is not None and not isinstance(config, PRMConfig):
+        raise CprmInputError(f"planner {name} takes a PRMConfig, got {type(config).__name__}")
+    if name == "uniform":
+        return UniformPRM(checker, config)
+    if name == "hybrid":
+        return HybridPRM(checker, HybridConfig.from_config(config))
+    if model is None:
+        raise CprmInputError(f"planner {name} needs a criticality model (a shipped name or a checkpoint file)", field="model")
+    if name == "critical-exact" and model.spec.kind != "exact":
+        raise CprmInputError(f"planner critical-exact needs an exact-input model, but {model.name} takes local features",
+                             field="model")
+    cfg = CriticalConfig.from_config(config)
+    if name == "critical-local":
+        cfg = dataclasses.replace(cfg, critical_connection="radius")
+    return CriticalPRM(checker, model, cfg, name=name)
