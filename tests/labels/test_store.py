@@ -107,7 +107,10 @@ def test_kill_and_resume_matches_an_uninterrupted_run(tmp_path: Path, workers: s
 def test_rerun_resumes_and_different_arguments_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "d"
     base = ["label", "--worlds", "3", "--n", "100", "--shard-size", "2", "--workers", "1", "--out", str(out)]
-    assert run(base, capsys)[0] == 0
+    code, stdout, _ = run(base, capsys)
+    assert code == 0 and "2 shards written, 0 already done, 3 worlds labelled" in stdout
+    code, stdout, _ = run(["label", "--worlds", "1", "--n", "100", "--out", str(tmp_path / "one")], capsys)
+    assert code == 0 and "1 shard written" in stdout and "1 world labelled" in stdout
     before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
     code, stdout, _ = run(base, capsys)
     assert code == 0 and "0 shards written, 2 already done" in stdout

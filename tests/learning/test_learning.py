@@ -300,7 +300,7 @@ def test_dataset_must_match_the_preset(toy_data: Path) -> None:
 
 def test_train_and_eval_commands(toy_data: Path, toy_preset: Path, tmp_path: Path,
                                  capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "toy.pt"
+    out = tmp_path / "models" / "nested" / "toy.pt"  # parents are created, as `cprm label` does
     code, stdout, err = run(["train", "--preset", toy_preset, "--data", toy_data, "--out", out, "--epochs", "3"], capsys)
     assert code == 0, err
     assert "best validation loss" in stdout and out.exists()

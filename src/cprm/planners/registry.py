@@ -84,9 +84,10 @@ def make(
     if name == "hybrid":
         return HybridPRM(checker, HybridConfig.from_config(config))
     if model is None:
-        raise CprmInputError(f"planner {name} needs a criticality model (a shipped name or a checkpoint file)", field="model")
+        raise CprmInputError(f"model missing: planner {name} needs a criticality model (a shipped name or a checkpoint file)",
+                             field="model")
     if name == "critical-exact" and model.spec.kind != "exact":
-        raise CprmInputError(f"planner critical-exact needs an exact-input model, but {model.name} takes local features",
+        raise CprmInputError(f"model {model.name} takes local features; planner critical-exact needs an exact-input model",
                              field="model")
     cfg = CriticalConfig.from_config(config)
     if name == "critical-local":
