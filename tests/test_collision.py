@@ -14,7 +14,7 @@ from cprm.errors import CprmInputError
 from cprm.robots import RigidBody
 from cprm.spaces import BoxSpace, SE2Space, SE3Space
 from cprm.worlds import BoxWorld, GridWorld, generate_world
-from reference import brute_force_ball_hits
+from reference import brute_force_ball_hits, exact_motion_is_free, segment_meets_box
 
 
 def random_box_world(seed: int, d: int, n_boxes: int) -> BoxWorld:
@@ -51,7 +51,7 @@ def test_points_on_box_faces_collide() -> None:
 def test_check_states_counts_and_shape_errors() -> None:
     world = generate_world("narrow2d", 1)
     x = BoxSpace.unit(2).sample_uniform(300, np.random.default_rng(0))
-    checker = CollisionChecker.point_robot(world)
+    checker = CollisionChecker.point_robot(world, CollisionConfig(sweep="conservative"))
     assert checker.sweep_margin == pytest.approx(0.5 * checker.resolution)
     np.testing.assert_array_equal(checker.check_states(x), ~brute_force_ball_hits(world, x, checker.sweep_margin))
     assert checker.stats.states_checked == 300
@@ -192,7 +192,7 @@ def test_grid_world_point_and_ball_checks() -> None:
 
 
 @settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 2**31), d=st.sampled_from([2, 3]), sweep=st.sampled_from(["conservative", "discrete"]))
+@given(seed=st.integers(0, 2**31), d=st.sampled_from([2, 3]), sweep=st.sampled_from(["exact", "conservative", "discrete"]))
 def test_scalar_is_valid_agrees_with_batched_check(seed: int, d: int, sweep: str) -> None:
     world = random_box_world(seed, d, 15)
     checker = CollisionChecker.point_robot(world, CollisionConfig(sweep=sweep))
@@ -200,5 +200,95 @@ def test_scalar_is_valid_agrees_with_batched_check(seed: int, d: int, sweep: str
     batched = checker.check_states(x)
     assert [checker.is_valid(tuple(s)) for s in x.tolist()] == batched.tolist()
     grid = world.rasterize(50)
-    grid_checker = CollisionChecker.point_robot(grid, CollisionConfig(sweep=sweep))
+    grid_checker = CollisionChecker.point_robot(grid, CollisionConfig(sweep="discrete" if sweep == "discrete" else "auto"))
     assert [grid_checker.is_valid(s) for s in x] == grid_checker.check_states(x).tolist()
+
+
+# -- exact segments (slab method) and sphere tracing ----------------------------------------
+
+
+def test_auto_sweep_is_exact_only_for_a_point_among_boxes() -> None:
+    boxes = generate_world("narrow2d", 0)
+    assert CollisionChecker.point_robot(boxes).sweep == "exact"
+    assert CollisionChecker.point_robot(boxes).sweep_margin == 0.0
+    assert CollisionChecker.point_robot(boxes.rasterize(100)).sweep == "conservative"
+    disc = CollisionChecker(boxes, BoxSpace(boxes.bounds), RigidBody.ball(0.01, 2))
+    assert disc.sweep == "conservative"
+    with pytest.raises(CprmInputError, match="^sweep 'exact' needs a point robot among boxes") as exc:
+        CollisionChecker(boxes, SE2Space(), l_shape(), CollisionConfig(sweep="exact"))
+    assert exc.value.field == "sweep"
+
+
+def _segments(rng: np.random.Generator, m: int, d: int) -> tuple[np.ndarray, np.ndarray]:
+    """Short, long and axis-aligned segments (an axis the segment does not move along)."""
+    a = rng.random((m, d))
+    b = np.clip(a + rng.normal(size=(m, d)) * rng.choice([0.02, 0.2, 1.0], size=(m, 1)), 0, 1)
+    flat = rng.random(m) < 0.3
+    b[flat, 0] = a[flat, 0]
+    return a, b
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), d=st.sampled_from([2, 3]), n_boxes=st.integers(0, 20))
+def test_exact_segments_match_the_separating_axis_reference(seed: int, d: int, n_boxes: int) -> None:
+    world = random_box_world(seed, d, n_boxes)
+    rng = np.random.default_rng(seed)
+    a, b = _segments(rng, 120, d)
+    got = world.segments_collide(a, b)
+    want = np.array([any(segment_meets_box(p, q, lo, hi) for lo, hi in zip(world.mins, world.maxs))
+                     for p, q in zip(a, b)], dtype=bool)
+    np.testing.assert_array_equal(got, want)
+    assert [world.segment_collides(tuple(p), tuple(q)) for p, q in zip(a.tolist(), b.tolist())] == want.tolist()
+    checker = CollisionChecker.point_robot(world)
+    ok = checker.check_motions(a, b)
+    valid_ends = checker.check_states(a) & checker.check_states(b)
+    np.testing.assert_array_equal(ok, valid_ends & ~want)
+    assert all(checker.motion_is_valid(tuple(p), tuple(q)) == (not w)
+               for p, q, w in zip(a[valid_ends].tolist(), b[valid_ends].tolist(), want[valid_ends]))
+
+
+def test_exact_segments_known_answers() -> None:
+    box = BoxWorld(np.array([[0.0, 1], [0, 1]]), [[0.4, 0.4]], [[0.6, 0.6]])
+    a = np.array([[0.1, 0.5], [0.1, 0.1], [0.1, 0.39], [0.4, 0.1], [0.2, 0.2], [0.1, 0.7]])
+    b = np.array([[0.9, 0.5], [0.9, 0.1], [0.9, 0.39], [0.4, 0.9], [0.4, 0.4], [0.5, 0.61]])
+    #      crosses   passes below  just below  along the face  ends on the corner  misses the corner
+    np.testing.assert_array_equal(box.segments_collide(a, b), [True, False, False, True, True, False])
+    assert exact_motion_is_free(box, a[1], b[1]) and not exact_motion_is_free(box, a[0], b[0])
+
+
+def _grid_with_walls(seed: int) -> GridWorld:
+    rng = np.random.default_rng(seed)
+    cells = np.zeros((60, 40), dtype=np.int8)
+    for _ in range(6):
+        x, y = rng.integers(0, 55), rng.integers(0, 35)
+        cells[x : x + rng.integers(1, 6), y : y + rng.integers(1, 6)] = 100
+    return GridWorld(cells, 0.05, origin=[-1.0, 0.5])
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31), radius=st.sampled_from([0.0, 0.03, 0.12]))
+def test_sphere_tracing_on_grids_is_sound_and_takes_fewer_steps(seed: int, radius: float) -> None:
+    grid = _grid_with_walls(seed)
+    robot = None if radius == 0 else RigidBody.ball(radius, 2)
+    traced = CollisionChecker(grid, BoxSpace(grid.bounds), robot)
+    assert traced.sweep == "conservative" and traced._traced
+    rng = np.random.default_rng(seed)
+    states = grid.origin + rng.random((600, 2)) * (grid.bounds[:, 1] - grid.bounds[:, 0])
+    states = states[traced.check_states(states)]
+    i, j = rng.integers(0, len(states), (2, 300))
+    a, b = states[i], states[j]
+    ok = traced.check_motions(a, b, endpoints_valid=True)
+    # Sound: every accepted motion is free for the robot at 100 points per cell.
+    for p, q in zip(a[ok], b[ok]):
+        n = max(int(np.linalg.norm(q - p) / (grid.resolution / 100)), 1)
+        pts = p + np.linspace(0, 1, n + 1)[:, None] * (q - p)
+        assert not grid.spheres_collide(pts, radius).any() if radius <= grid.resolution else True
+        lo = grid.origin + grid.resolution * np.argwhere(grid.blocked)
+        gap = np.maximum(np.maximum(lo[None] - pts[:, None], pts[:, None] - (lo[None] + grid.resolution)), 0.0)
+        assert np.sqrt((gap**2).sum(-1)).min() > radius
+    # The same guarantee as fixed steps, which reject as much: only near misses differ.
+    fixed = CollisionChecker(grid, BoxSpace(grid.bounds), robot)
+    fixed._traced = False
+    ok_fixed = fixed.check_motions(a, b, endpoints_valid=True)
+    assert (ok != ok_fixed).mean() < 0.05
+    assert traced.stats.motion_states_checked < fixed.stats.motion_states_checked

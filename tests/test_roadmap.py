@@ -15,7 +15,7 @@ from cprm.errors import CprmInputError
 from cprm.roadmap import Roadmap, prm_star_gamma, prm_star_k, prm_star_radius, unit_ball_volume
 from cprm.samplers import UniformSampler
 from cprm.worlds import BoxWorld, generate_world
-from reference import motion_is_free
+from reference import reference_motion_free
 
 
 def test_unit_ball_volumes() -> None:
@@ -48,8 +48,7 @@ def _sampled_roadmap(seed: int, n: int, world: BoxWorld | None = None) -> Roadma
 
 def _pairwise_valid(rm: Roadmap, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """Reference motion validity, one motion at a time through the dense discretisation."""
-    res, margin = rm.checker.resolution, rm.checker.sweep_margin
-    return np.array([motion_is_free(rm.checker.world, a, b, res, margin) for a, b in zip(rm.nodes[i], rm.nodes[j])], dtype=bool)
+    return np.array([reference_motion_free(rm.checker, a, b) for a, b in zip(rm.nodes[i], rm.nodes[j])], dtype=bool)
 
 
 def _edge_set(rm: Roadmap) -> set[tuple[int, int]]:
@@ -153,7 +152,7 @@ def test_query_finds_the_shortest_roadmap_path_and_leaves_the_roadmap_alone() ->
     for name, end in (("s", q.start), ("g", q.goal)):
         near = np.flatnonzero(np.linalg.norm(rm.nodes - end, axis=1) <= 0.12)
         for k in near:
-            if motion_is_free(world, end, rm.nodes[k], rm.checker.resolution, rm.checker.sweep_margin):
+            if reference_motion_free(rm.checker, end, rm.nodes[k]):
                 g.add_edge(name, int(k), weight=float(np.linalg.norm(rm.nodes[k] - end)))
     assert res.cost == pytest.approx(nx.shortest_path_length(g, "s", "g", weight="weight"))
     glob = rm.query(q.start, q.goal, connect="global")

@@ -3,16 +3,29 @@
 ``check_states(X) -> bool[N]`` and ``check_motions(A, B) -> bool[M]`` return ``True``
 for *valid* (collision-free, in-bounds) states and motions.
 
-Motion resolution
------------------
-A motion from ``a`` to ``b`` of length ``L`` (in the space's metric) is split into
-``n = max(1, ceil(L / resolution))`` equal segments and the ``n - 1`` interior states
-``a + (j / n)(b - a)`` are checked. Consecutive checked states are therefore never more
-than ``resolution`` apart. The endpoints are checked too unless the caller vouches for
-them (``endpoints_valid=True``, as a roadmap does for its own nodes).
+How motions are checked (``CollisionConfig.sweep``)
+---------------------------------------------------
+``exact`` (the default for a point robot among boxes)
+    The slab method tests each segment against every box exactly
+    (:meth:`BoxWorld.segments_collide`): no discretization, so an accepted motion is
+    free along its whole length by construction, and states need no clearance.
+``conservative`` (the default everywhere else)
+    Checked states along a motion are at most ``resolution`` apart, and each must have
+    a clearance of ``resolution / 2`` times the body's Lipschitz bound, so the balls
+    around them cover the whole motion: an accepted motion is free along its whole
+    length. Among occupancy grids, a robot that does not rotate steps along each motion
+    by the distance field's certified clearance (sphere tracing), which takes far fewer
+    checks than a fixed step in open space and falls back to ``resolution`` steps near
+    obstacles (see :meth:`CollisionChecker._trace_motions`).
+``discrete``
+    Bare states every ``resolution``, as OMPL's ``DiscreteMotionValidator`` (may clip
+    obstacle corners thinner than a step).
 
-Early-exit order (a "raked" bisection)
+Fixed-step order (a "raked" bisection)
 --------------------------------------
+A motion of length ``L`` is split into ``n = max(1, ceil(L / resolution))`` equal
+segments and its ``n - 1`` interior states are checked (the endpoints too unless the
+caller vouches for them, ``endpoints_valid=True``, as a roadmap does for its nodes).
 Motions are bucketed by segment count and each bucket advances as one dense
 ``[motions, states]`` array, in rounds. Round 0 checks the midpoint and every
 ``rake``-th state on either side of it (the rake); each later round halves the spacing
@@ -37,12 +50,15 @@ from cprm.errors import CprmInputError
 from cprm.robots import RigidBody, robot_for
 from cprm.spaces import BoxSpace, FloatArray, StateSpace, format_state
 from cprm.worlds.base import World
+from cprm.worlds.box import BoxWorld
+from cprm.worlds.grid import GridWorld
 
 BoolArray = NDArray[np.bool_]
 #: The default resolution as a fraction of the world's longest side.
 DEFAULT_RESOLUTION_FRACTION = 0.005
 #: A motion across the whole space may be split into at most this many states.
 MAX_STATES_PER_MOTION = 1_000_000
+SWEEPS = ("auto", "exact", "conservative", "discrete")
 
 
 @dataclass
@@ -56,20 +72,18 @@ class CollisionConfig:
     #: Spacing, in states, of the first round's rake (a power of two); each later
     #: round halves it.
     rake: int = 8
-    #: ``"conservative"``: every checked state needs a clearance of ``sweep_margin``
-    #: (half a step times the body's Lipschitz bound), so the balls around consecutive
-    #: checked states cover the whole motion and a valid motion is collision-free along
-    #: its entire length. ``"discrete"``: bare states, as OMPL's
-    #: ``DiscreteMotionValidator`` (may clip obstacle corners thinner than a step).
-    sweep: str = "conservative"
+    #: ``"auto"`` (``exact`` where the world has an exact segment test for the robot,
+    #: else ``conservative``), ``"exact"``, ``"conservative"`` or ``"discrete"``: see
+    #: the module docstring.
+    sweep: str = "auto"
 
     def __post_init__(self) -> None:
         if self.resolution is not None and not (self.resolution > 0 and math.isfinite(self.resolution)):
             raise CprmInputError(f"resolution must be a positive number, got {self.resolution}", field="resolution")
         if self.rake < 1 or self.rake & (self.rake - 1):
             raise CprmInputError(f"collision rake must be a power of two, got {self.rake}")
-        if self.sweep not in ("conservative", "discrete"):
-            raise CprmInputError(f"collision sweep must be 'conservative' or 'discrete', got {self.sweep!r}")
+        if self.sweep not in SWEEPS:
+            raise CprmInputError(f"sweep must be one of {', '.join(SWEEPS)}, got {self.sweep!r}", field="sweep")
 
 
 @dataclass
@@ -78,11 +92,15 @@ class CollisionStats:
 
     states_checked: int = 0
     motions_checked: int = 0
+    #: States checked along motions (fixed steps and sphere-tracing steps).
     motion_states_checked: int = 0
     motions_invalid: int = 0
+    #: Exact segment-against-box tests (one per motion in ``exact`` mode).
+    segment_tests: int = 0
 
     def reset(self) -> None:
-        self.states_checked = self.motions_checked = self.motion_states_checked = self.motions_invalid = 0
+        for name in self.__dataclass_fields__:
+            setattr(self, name, 0)
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -128,7 +146,9 @@ class CollisionChecker:
         self.resolution: float = (
             config.resolution if config.resolution is not None else DEFAULT_RESOLUTION_FRACTION * float(sides.max())
         )
-        self.config = dataclasses.replace(config, resolution=self.resolution)
+        #: The sweep actually used (``auto`` resolved).
+        self.sweep = self._resolve_sweep(config.sweep)
+        self.config = dataclasses.replace(config, resolution=self.resolution, sweep=self.sweep)
         longest = self.space.extent()
         if longest / self.resolution > MAX_STATES_PER_MOTION:
             raise CprmInputError(
@@ -140,9 +160,21 @@ class CollisionChecker:
         #: states along a motion are at most ``resolution`` apart, so every point of it
         #: lies within half of that, times the body's Lipschitz bound, of one of them.
         self.sweep_margin = 0.0
-        if self.config.sweep == "conservative":
+        if self.sweep == "conservative":
             lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
             self.sweep_margin = 0.5 * self.resolution * lipschitz
+        #: Sphere tracing applies to a ball robot that does not rotate, on a grid.
+        self._traced = (self.sweep == "conservative" and isinstance(self.world, GridWorld)
+                        and len(self.robot.radii) == 1 and not np.any(self.robot.centers)
+                        and self.space.dim == self.space.workspace_dim)
+
+    def _resolve_sweep(self, sweep: str) -> str:
+        exact_ok = isinstance(self.world, BoxWorld) and self.robot.is_point and isinstance(self.space, BoxSpace)
+        if sweep == "auto":
+            return "exact" if exact_ok else "conservative"
+        if sweep == "exact" and not exact_ok:
+            raise CprmInputError("sweep 'exact' needs a point robot among boxes; use 'conservative' here", field="sweep")
+        return sweep
 
     @classmethod
     def point_robot(cls, world: World, config: CollisionConfig | None = None) -> CollisionChecker:
@@ -229,7 +261,68 @@ class CollisionChecker:
             alive = np.ones(m, dtype=bool)
         else:
             alive = self.check_states(a) & self.check_states(b)
-        segments = self.segment_counts(self.space.distance(a, b) if lengths is None else lengths)
+        lengths = self.space.distance(a, b) if lengths is None else lengths
+        if self.sweep == "exact":
+            todo = np.flatnonzero(alive)
+            self.stats.segment_tests += todo.size
+            assert isinstance(self.world, BoxWorld)
+            alive[todo] = ~self.world.segments_collide(a[todo], b[todo])
+        elif self._traced:
+            self._trace_motions(a, b, lengths, alive)
+        else:
+            self._raked_motions(a, b, lengths, alive)
+        self.stats.motions_invalid += int(m - alive.sum())
+        return alive
+
+    def motion_is_valid(self, a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+        """One motion between valid states, in plain Python where the sweep is ``exact``
+        (for per-motion callers such as OMPL's motion validator)."""
+        self.stats.motions_checked += 1
+        if self.sweep == "exact":
+            self.stats.segment_tests += 1
+            assert isinstance(self.world, BoxWorld)
+            ok = not self.world.segment_collides(a, b)
+        else:
+            ok = bool(self.check_motions(np.asarray([a]), np.asarray([b]), endpoints_valid=True)[0])
+            self.stats.motions_checked -= 1  # counted once, above
+            return ok
+        self.stats.motions_invalid += not ok
+        return ok
+
+    def _trace_motions(self, a: FloatArray, b: FloatArray, lengths: FloatArray, alive: BoolArray) -> None:
+        """Sphere tracing on a grid's distance field, all motions in lockstep.
+
+        At each point the field gives a certified free radius ``s`` (the distance to the
+        nearest blocked cell or bound, minus the robot's radius, never overestimated).
+        With ``s >= resolution`` the motion advances by ``s``: the ball of radius ``s``
+        around the point is free. Otherwise the point must pass the exact state test
+        with the sweep margin and the motion advances by ``resolution``. Consecutive
+        points are then always covered by their free balls, the same guarantee as the
+        fixed-step conservative sweep, with far fewer steps away from obstacles.
+        """
+        assert isinstance(self.world, GridWorld)
+        radius = float(self.robot.radii[0])
+        idx = np.flatnonzero(alive & (lengths > 0))
+        a_k, d_k, length = a[idx], (b[idx] - a[idx]), lengths[idx]
+        direction = d_k / length[:, None]
+        s = np.zeros(idx.size)  # arc length travelled
+        while idx.size:
+            p = a_k + direction * s[:, None]
+            free = self.world.free_radius(p) - radius
+            self.stats.motion_states_checked += idx.size
+            near = free < self.resolution
+            if near.any():
+                ok = self._valid(p[near])
+                bad = np.flatnonzero(near)[~ok]
+                alive[idx[bad]] = False
+            step = np.where(near, self.resolution, free)
+            s = s + step
+            keep = alive[idx] & (s < length)
+            idx, a_k, direction, s, length = idx[keep], a_k[keep], direction[keep], s[keep], length[keep]
+
+    def _raked_motions(self, a: FloatArray, b: FloatArray, lengths: FloatArray, alive: BoolArray) -> None:
+        """Fixed steps of at most ``resolution``, in raked-bisection order (module docstring)."""
+        segments = self.segment_counts(lengths)
         # Bucket motions by segment count: exactly up to 16 (all motions in a bucket then
         # share one t per slot), then by powers of two, padded at most 2x, with padded
         # slots clamped to t = 1, the endpoint, which is valid.
@@ -257,5 +350,3 @@ class CollisionChecker:
                     inv = None if inv is None else inv[ok]
                     if idx.size == 0:
                         break
-        self.stats.motions_invalid += int(m - alive.sum())
-        return alive

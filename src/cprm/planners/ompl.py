@@ -15,12 +15,15 @@ Matching cprm
   L1 combination where cprm's is L2 (see :mod:`cprm.spaces`): neighbour search and
   OMPL's own path length differ by at most sqrt(2); reported costs always use cprm's
   metric.
-* Motions: OMPL's ``DiscreteMotionValidator`` splits a motion into ``ceil(d / s)``
-  segments per subspace, with ``s`` the validity-checking resolution times that
-  subspace's extent. Setting the resolution to ``resolution / space.extent()`` keeps
-  consecutive checked states at most ``resolution`` apart in cprm's metric (exactly
-  cprm's split for a box), so cprm's conservative sweep margin covers every motion
-  OMPL accepts. A ``resolution`` override coarser than the checker's voids that.
+* Motions: where cprm's checker tests segments exactly (a point robot among boxes,
+  ``sweep="exact"``), OMPL gets the same test as its motion validator, a Python
+  ``MotionValidator`` calling :meth:`CollisionChecker.motion_is_valid`. Elsewhere
+  OMPL's ``DiscreteMotionValidator`` splits a motion into ``ceil(d / s)`` segments per
+  subspace, with ``s`` the validity-checking resolution times that subspace's extent.
+  Setting the resolution to ``resolution / space.extent()`` keeps consecutive checked
+  states at most ``resolution`` apart in cprm's metric (exactly cprm's split for a
+  box), so cprm's conservative sweep margin covers every motion OMPL accepts. A
+  ``resolution`` override coarser than the checker's voids that.
 * Stopping: the path-length objective gets an infinite cost threshold, so PRM and PRM*
   return at their first exact solution instead of optimising until the time limit.
   Paths are not simplified; an approximate solution counts as a failure.
@@ -257,6 +260,19 @@ class OMPLPlanner:
             for i, v in enumerate(x):
                 target[i] = float(v)
 
+    def _exact_motions(self, si: Any, read: Callable[[Any], tuple[float, ...]]) -> Any:
+        """Install cprm's exact segment test as OMPL's motion validator; returns it (OMPL
+        holds a reference, and so must we, for as long as the planner runs)."""
+        motion_is_valid = self.checker.motion_is_valid
+
+        class ExactMotionValidator(self.ob.MotionValidator):  # type: ignore[name-defined,misc]
+            def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:  # noqa: N802 - OMPL's name
+                return motion_is_valid(read(s1), read(s2))
+
+        validator = ExactMotionValidator(si)
+        si.setMotionValidator(validator)
+        return validator
+
     # -- planning --------------------------------------------------------------------
     @contextmanager
     def _quiet(self, minimum: Any) -> Iterator[None]:
@@ -289,6 +305,7 @@ class OMPLPlanner:
         ss.setStartAndGoalStates(s, g)
         si = ss.getSpaceInformation()
         si.setStateValidityCheckingResolution(self.resolution / self.checker.space.extent())
+        exact = self._exact_motions(si, read) if self.checker.sweep == "exact" else None
         objective = ob.PathLengthOptimizationObjective(si)
         objective.setCostThreshold(objective.infiniteCost())
         ss.setOptimizationObjective(objective)
@@ -296,6 +313,7 @@ class OMPLPlanner:
         ss.setPlanner(planner)
         ss.setup()
         checked0 = self.checker.stats.states_checked
+        motions0, invalid0 = self.checker.stats.motions_checked, self.checker.stats.motions_invalid
         with self._quiet(self.ou.LOG_WARN):  # no per-query "Info: PRM: Created n states"
             t1 = time.perf_counter()
             status = ss.solve(float(self.config.time_limit))
@@ -308,12 +326,14 @@ class OMPLPlanner:
             sol = ss.getSolutionPath()
             path = self.checker.space.normalize(np.array([read(sol.getState(i)) for i in range(sol.getStateCount())]))
             cost = float(self.checker.space.distance(path[:-1], path[1:]).sum())
-        mv = si.getMotionValidator()
-        stats = {
-            "states_checked": self.checker.stats.states_checked - checked0,
-            "motions_checked": mv.getCheckedMotionCount(),
-            "motions_invalid": mv.getInvalidMotionCount(),
-        }
+        if exact is not None:
+            motions = self.checker.stats.motions_checked - motions0
+            invalid = self.checker.stats.motions_invalid - invalid0
+        else:
+            mv = si.getMotionValidator()
+            motions, invalid = mv.getCheckedMotionCount(), mv.getInvalidMotionCount()
+        stats = {"states_checked": self.checker.stats.states_checked - checked0, "motions_checked": motions,
+                 "motions_invalid": invalid}
         timings = {"setup": t1 - t0, "solve": t2 - t1, "total": time.perf_counter() - t0}
         return OMPLResult(
             self.name, success, cost, path, t2 - t1, timings, STATUS_NAMES[code],

@@ -183,6 +183,71 @@ class BoxWorld(World):
                 return True
         return False
 
+    # -- exact segment tests -------------------------------------------------------
+    def segments_collide(self, a: FloatArray, b: FloatArray) -> BoolArray:
+        """``True`` where the segment ``a[i] -> b[i]`` touches a (closed) box.
+
+        The slab method, exact and with no discretization: a segment ``a + t (b - a)``,
+        ``t`` in [0, 1], meets a box iff the ``t``-intervals in which it lies inside the
+        box's slab on each axis overlap. Vectorized over segments, one pass per box,
+        with a bounding-box test first so only segments near a box are intersected.
+        Segments between in-bounds endpoints stay in the (convex) bounds, so the bounds
+        need no test.
+        """
+        a = np.asarray(a, dtype=np.float64)
+        b = np.asarray(b, dtype=np.float64)
+        m, dim = a.shape
+        hit = np.zeros(m, dtype=bool)
+        if self.n_boxes == 0 or m == 0:
+            return hit
+        # Per-axis columns: contiguous 1-D arrays make each comparison one fast pass.
+        start = [np.ascontiguousarray(a[:, k]) for k in range(dim)]
+        step = [b[:, k] - start[k] for k in range(dim)]
+        low = [np.minimum(start[k], b[:, k]) for k in range(dim)]
+        high = [np.maximum(start[k], b[:, k]) for k in range(dim)]
+        for lo, hi in zip(self.mins.tolist(), self.maxs.tolist()):
+            near = ~hit
+            for k in range(dim):
+                near &= (high[k] >= lo[k]) & (low[k] <= hi[k])
+            idx = np.flatnonzero(near)
+            if idx.size == 0:
+                continue
+            enter, leave = np.zeros(idx.size), np.ones(idx.size)
+            for k in range(dim):
+                p, d = start[k][idx], step[k][idx]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t1, t2 = (lo[k] - p) / d, (hi[k] - p) / d
+                # An axis the segment does not move along passed the bounding-box test,
+                # so the segment lies inside that slab for every t: no constraint.
+                still = d == 0.0
+                np.maximum(enter, np.where(still, -np.inf, np.minimum(t1, t2)), out=enter)
+                np.minimum(leave, np.where(still, np.inf, np.maximum(t1, t2)), out=leave)
+            hit[idx] = enter <= leave
+        return hit
+
+    def segment_collides(self, a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+        """One segment in plain Python (for per-motion callers such as OMPL's motion validator)."""
+        if self._py_boxes is None:
+            self._py_boxes = list(zip(self.mins.tolist(), self.maxs.tolist()))
+            self._py_bounds = self.bounds.tolist()
+        for lo, hi in self._py_boxes:
+            enter, leave = 0.0, 1.0
+            for p, q, blo, bhi in zip(a, b, lo, hi):
+                d = q - p
+                if d == 0.0:
+                    if p < blo or p > bhi:
+                        break
+                    continue
+                t1, t2 = (blo - p) / d, (bhi - p) / d
+                if t1 > t2:
+                    t1, t2 = t2, t1
+                enter, leave = max(enter, t1), min(leave, t2)
+                if enter > leave:
+                    break
+            else:
+                return True
+        return False
+
     def free_fraction(self) -> float:
         """Free fraction of the bounds; exact for disjoint boxes (a lower bound otherwise)."""
         lo = np.clip(self.mins, self.bounds[:, 0], self.bounds[:, 1])

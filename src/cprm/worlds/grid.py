@@ -92,6 +92,19 @@ class GridWorld(World):
         self._distance = None
         self._near = None
 
+    def free_radius(self, points: FloatArray) -> FloatArray:
+        """A lower bound on each point's distance to the nearest blocked cell or bound.
+
+        The field gives the distance ``D`` between cell centres; a point and an obstacle
+        point each lie within half a cell diagonal of their centres, so ``D - resolution
+        * sqrt(d)`` never overestimates. Negative inside blocked cells.
+        """
+        p = np.asarray(points, dtype=np.float64)
+        idx, inside = self.cell_index(p)
+        field = self.distance_field[tuple(idx.T)] - self.resolution * math.sqrt(self.dim)
+        to_bounds = np.minimum(p - self.bounds[:, 0], self.bounds[:, 1] - p).min(axis=-1)
+        return np.where(inside, np.minimum(field, to_bounds), -1.0)
+
     def cell_index(self, points: FloatArray) -> tuple[NDArray[np.intp], BoolArray]:
         """Integer cell indices of points, clipped into the grid, and an inside-mask."""
         idx = np.floor((np.asarray(points, dtype=np.float64) - self.origin) / self.resolution).astype(np.intp)
