@@ -265,7 +265,7 @@ class OMPLPlanner:
         holds a reference, and so must we, for as long as the planner runs)."""
         motion_is_valid = self.checker.motion_is_valid
 
-        class ExactMotionValidator(self.ob.MotionValidator):  # type: ignore[name-defined,misc]
+        class ExactMotionValidator(self.ob.MotionValidator):  # type: ignore[name-defined]
             def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:  # noqa: N802 - OMPL's name
                 return motion_is_valid(read(s1), read(s2))
 
