@@ -205,6 +205,11 @@ class Roadmap:
         self._ew = np.maximum(np.asarray(lengths, dtype=np.float64), MIN_EDGE_WEIGHT)
         self._graph = None
 
+    def connect_pairs(self, i: ArrayLike, j: ArrayLike) -> int:
+        """Check unique pairs ``i < j`` that are not yet edges and add the free ones (for
+        callers that build their pair sets themselves, such as Critical PRM)."""
+        return self.add_checked_edges(i, j, canonical=True)
+
     def connect_radius(self, radius: float) -> int:
         """Check every pair within ``radius`` and add the collision-free ones."""
         i, j = self.index.pairs_within(radius)
@@ -239,17 +244,22 @@ class Roadmap:
         goal: ArrayLike,
         connect: Literal["radius", "global"] = "radius",
         radius: float | None = None,
+        checked: bool = False,
     ) -> QueryResult:
         """Shortest roadmap path from ``start`` to ``goal`` (Dijkstra).
 
         ``connect="radius"`` links start and goal to the nodes within ``radius``;
         ``"global"`` links them to every node they can see in a straight line. The
         direct start-goal motion is tried too. Raises :class:`CprmInputError` for a
-        start or goal that is malformed, out of bounds or in collision.
+        start or goal that is malformed, out of bounds or in collision, unless the
+        caller has ``checked`` them already (normalised, with ``check_free``).
         """
         t0 = time.perf_counter()
-        s = self.checker.check_free(start, "start")
-        g = self.checker.check_free(goal, "goal")
+        if checked:
+            s, g = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+        else:
+            s = self.checker.check_free(start, "start")
+            g = self.checker.check_free(goal, "goal")
         if connect not in QUERY_CONNECTIONS:
             raise CprmInputError(f"query connect must be 'radius' or 'global', got {connect!r}")
         if connect == "radius" and radius is None:
@@ -296,8 +306,12 @@ class Roadmap:
 
 
 def _symmetric_csr(n: int, i: IntArray, j: IntArray, w: FloatArray) -> sparse.csr_array:
+    """Both directions of unique undirected edges, built straight into CSR (rows by a
+    counting sort), which skips the COO round trip that dominates small graphs."""
     rows = np.concatenate([i, j])
     cols = np.concatenate([j, i])
     vals = np.concatenate([w, w])
-    return sparse.csr_array((vals, (rows, cols)), shape=(n, n))
-
+    order = np.argsort(rows, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return sparse.csr_array((vals[order], cols[order].astype(np.int64), indptr), shape=(n, n))

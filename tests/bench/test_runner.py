@@ -45,16 +45,16 @@ uniform = [300, 3000]
 critical = [20, 300]
 critical-local = [20, 300]
 hybrid = [300, 3000]
-[example]
-critical_n = 20
-uniform_n = 300
+critical-oracle = [20]
+[configs]
+hybrid = {{ sigma = 0.02, query_connection = "global" }}
 """)
     return path
 
 
 def test_small_benchmark_end_to_end(bench_preset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    methods = "uniform,hybrid,critical,critical-local" + (",ompl-prm" if ompl_available() else "")
+    methods = "uniform,hybrid,critical,critical-local,critical-oracle" + (",ompl-prm" if ompl_available() else "")
     code, stdout, err = run(["bench", "--preset", bench_preset, "--out", out, "--methods", methods], capsys)
     assert code == 0, err
     results = json.loads((out / "results.json").read_text())
@@ -65,6 +65,17 @@ def test_small_benchmark_end_to_end(bench_preset: Path, tmp_path: Path, capsys: 
     assert set(results["methods"]) == set(methods.split(","))
     for point in results["methods"]["uniform"]:
         assert set(point) >= {"n", "success_rate", "mean_time_s", "median_time_s", "mean_cost", "mean_normalized_cost"}
+        assert set(point["mean_phases_s"]) == {"prepare", "sample", "connect", "query"}
+        assert point["coverage"] is None and 0 <= point["bridging"] <= 1  # uniform has no critical states
+    for point in results["methods"]["critical"]:
+        assert set(point["mean_phases_s"]) == {"prepare", "sample", "predict", "connect", "query"}
+        assert 0 <= point["coverage"] <= 1
+    # The hand-placed oracle covers every passage.
+    assert results["methods"]["critical-oracle"][0]["coverage"] == 1.0
+    prov = results["provenance"]
+    assert set(prov) == {"code", "machine", "load_average", "threads", "libraries"}
+    assert prov["threads"]["torch"] == 1 and prov["code"]["cprm"] and prov["machine"]["cores"] >= 1
+    assert summary["provenance"] == prov
     assert set(summary) >= {"time_to_success", "speedup_vs_uniform"}
     assert set(summary["time_to_success"]["critical"]) == {"0.5", "0.75", "0.9"}
     runs = json.loads((out / "runs.json").read_text())["runs"]
@@ -205,10 +216,16 @@ def test_missing_ompl_is_skipped_with_a_message(monkeypatch: pytest.MonkeyPatch,
 def test_bench_preset_fields_are_checked(tmp_path: Path) -> None:
     from cprm.bench.preset import BenchPreset
 
-    with pytest.raises(CprmInputError, match=r"\[example\] needs integers"):
-        BenchPreset(name="x", family="narrow2d", example={"critical_n": 20}).check("x")
     with pytest.raises(CprmInputError, match="problems must be an integer"):
-        BenchPreset(name="x", family="narrow2d", problems="many").check("x")  # type: ignore[arg-type]
+        BenchPreset(name="x", family="narrow2d", problems="many")  # type: ignore[arg-type]
+    with pytest.raises(CprmInputError, match=r"\[configs.hybrid\]: sigma must be a positive number"):
+        BenchPreset(name="x", family="narrow2d", configs={"hybrid": {"sigma": -1.0}})
+    with pytest.raises(CprmInputError, match=r"\[configs.uniform\]: .*unexpected keyword argument 'sigma'"):
+        BenchPreset(name="x", family="narrow2d", configs={"uniform": {"sigma": 0.1}})
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\nfamily = "narrow2d"\n[configs]\nmagic = {}\n')
+    with pytest.raises(CprmInputError, match=f"{bad}: unknown method 'magic' in \\[configs\\]"):
+        load_bench_preset(bad)
 
 
 def test_shipped_bench_presets_load() -> None:
@@ -218,4 +235,4 @@ def test_shipped_bench_presets_load() -> None:
     with pytest.raises(CprmInputError, match="sweeps.uniform must be ascending"):
         from cprm.bench.preset import BenchPreset
 
-        BenchPreset(name="x", family="narrow2d", sweeps={"uniform": [5, 3]}).check("x")
+        BenchPreset(name="x", family="narrow2d", sweeps={"uniform": [5, 3]})

@@ -349,7 +349,7 @@ def test_load_run_errors_name_the_file(tmp_path: Path, results: dict) -> None:
     (run / "summary.json").write_text("[]")
     with pytest.raises(CprmInputError, match=r"summary\.json: the top level must be a JSON object"):
         load_run(run)
-    stale = {"problems": 2, "methods": {"uniform": results["methods"]["uniform"]}}
+    stale = {"problems": 2, "methods": {"uniform": results["methods"]["uniform"]}, "provenance": {}}
     (run / "summary.json").write_text(json.dumps(summarize(stale)))
     with pytest.raises(CprmInputError, match=r"summary\.json: time_to_success methods .* do not match"):
         load_run(run)

@@ -139,14 +139,16 @@ def _linear(a: int, b: int) -> int:
     "name, expected",
     [
         # 2D: MLP 2048-1024-512-1 over a 10x10 patch + 2 offsets, or 3x(x, y) gaps + (x, y).
-        ("narrow2d-local", _linear(102, 2048) + _linear(2048, 1024) + _linear(1024, 512) + _linear(512, 1)),
+        ("narrow2d-local-paper", _linear(102, 2048) + _linear(2048, 1024) + _linear(1024, 512) + _linear(512, 1)),
         ("narrow2d-exact", _linear(8, 2048) + _linear(2048, 1024) + _linear(1024, 512) + _linear(512, 1)),
         # 3D exact: MLP 512x4-1 over 3x(x, y, z) holes + (x, y, z).
         ("narrow3d-exact", _linear(12, 512) + 3 * _linear(512, 512) + _linear(512, 1)),
         # 3D local: conv 16x4^3 (12^3 -> 9^3), conv 16x4^3 (-> 6^3), FC 128, FC 128, 1;
         # the cell offset (3 numbers) joins the flattened convolutions.
-        ("narrow3d-local",
+        ("narrow3d-local-paper",
          (16 * 64 + 16) + (16 * 16 * 64 + 16) + _linear(16 * 6**3 + 3, 128) + _linear(128, 128) + _linear(128, 1)),
+        # The compact default: the paper's 2D input into an MLP 64-32-1.
+        ("narrow2d-local", _linear(102, 64) + _linear(64, 32) + _linear(32, 1)),
     ],
 )
 def test_architectures_match_the_appendix(name: str, expected: int) -> None:
@@ -161,8 +163,9 @@ def test_architectures_match_the_appendix(name: str, expected: int) -> None:
 
 
 def test_paper_constants_in_presets() -> None:
-    assert {"narrow2d-local", "narrow2d-exact", "narrow3d-local", "narrow3d-exact"} <= set(preset_names())
-    for name, lam in [("narrow2d-local", 2), ("narrow3d-local", 10)]:
+    assert {"narrow2d-local", "narrow2d-local-paper", "narrow2d-exact", "narrow3d-local", "narrow3d-local-paper",
+            "narrow3d-exact"} <= set(preset_names())
+    for name, lam in [("narrow2d-local-paper", 2), ("narrow3d-local-paper", 10), ("narrow2d-exact", 2), ("narrow3d-exact", 10)]:
         p = load_preset(name)
         assert p.planner.gamma == 10 and p.planner.lam == lam
 

@@ -12,7 +12,8 @@ from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
 from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import load_preset
-from cprm.planners.critical import CriticalConfig, CriticalPRM, critical_count, draw_proportional
+from cprm.planners.critical import CriticalConfig, CriticalPRM, critical_count
+from cprm.planners.selection import draw_proportional
 from cprm.validation import validate_path
 from cprm.worlds import generate_world
 
@@ -20,11 +21,12 @@ from cprm.worlds import generate_world
 class FixedModel(CriticalityModel):
     """A stand-in h_θ: criticality = closeness to the first gap centre."""
 
-    def predict(self, world, states, inputs=None, timings=None):  # type: ignore[override]
+    def predict(self, world, states, inputs=None, timings=None, log=False):  # type: ignore[override]
         if timings is not None:
             timings.update(features=0.0, network=0.0)
         gap = np.asarray(world.exact).reshape(-1, world.dim)[0]
-        return np.exp(-np.linalg.norm(states - gap, axis=1) / 0.02)
+        score = np.exp(-np.linalg.norm(states - gap, axis=1) / 0.02)
+        return np.log1p(score) if log else score
 
 
 @pytest.fixture
@@ -132,9 +134,9 @@ def test_timings_include_prediction(setup: tuple) -> None:
     world, checker, _ = setup
 
     class SlowModel(FixedModel):
-        def predict(self, world, states, inputs=None, timings=None):  # type: ignore[override]
+        def predict(self, world, states, inputs=None, timings=None, log=False):  # type: ignore[override]
             time.sleep(0.05)
-            return super().predict(world, states, inputs, timings)
+            return super().predict(world, states, inputs, timings, log)
 
     slow = SlowModel.untrained(load_preset("narrow2d-local"))
     r = CriticalPRM(checker, slow, CriticalConfig(n=50, seed=0)).plan(world.queries[0].start, world.queries[0].goal)
@@ -154,3 +156,62 @@ def test_preset_critical_radius_bounds_the_critical_links(setup: tuple) -> None:
 def test_bad_config(field: str, value: object) -> None:
     with pytest.raises(CprmInputError, match=field.split("_")[0]):
         CriticalConfig(**{field: value})
+
+
+# -- Algorithm 1, behaviour by behaviour (each fails when its rule is broken) ------------------
+
+
+class CountingModel(FixedModel):
+    """Records how many states each predict call was asked about."""
+
+    calls: list[int]
+
+    def predict(self, world, states, inputs=None, timings=None, log=False):  # type: ignore[override]
+        self.calls.append(len(states))
+        return super().predict(world, states, inputs, timings, log)
+
+
+@pytest.mark.parametrize("n, gamma", [(20, 10.0), (37, 10.0), (100, 2.5)])
+def test_exactly_ceil_gamma_n_candidates_are_predicted(setup: tuple, n: int, gamma: float) -> None:
+    _, checker, _ = setup
+    model = CountingModel.untrained(load_preset("narrow2d-local"))
+    model.calls = []
+    CriticalPRM(checker, model, CriticalConfig(n=n, gamma=gamma, seed=0, selection="proportional")).build()
+    assert model.calls == [math.ceil(gamma * n)]
+
+
+def test_r_n_is_the_prm_star_radius_of_the_n_minus_k_uniform_states(setup: tuple) -> None:
+    world, checker, model = setup
+    n = 300
+    planner = CriticalPRM(checker, model, CriticalConfig(n=n, seed=4, selection="proportional")).build()
+    k = planner.n_critical
+    # Independently: gamma* = 2 (1 + 1/d)^(1/d) (mu / zeta_d)^(1/d) with mu = the free
+    # area, here exact for disjoint boxes, zeta_2 = pi; r = 1.1 gamma* (log m / m)^(1/2).
+    mu = planner.build_.free_volume
+    gamma_star = 2 * math.sqrt(1.5) * math.sqrt(mu / math.pi)
+    m = n - k
+    assert planner.build_.radius == pytest.approx(1.1 * gamma_star * math.sqrt(math.log(m) / m), rel=1e-12)
+    assert planner.build_.radius > 1.1 * gamma_star * math.sqrt(math.log(n) / n)  # not r of all n
+    assert mu == pytest.approx(world.free_fraction(), rel=0.1)  # estimated from the sampler's acceptance
+
+
+@pytest.mark.parametrize("n, lam", [(20, 2.0), (55, 3.0), (1000, 10.0), (148, 2.0)])
+def test_k_is_round_lambda_ln_n(setup: tuple, n: int, lam: float) -> None:
+    _, checker, model = setup
+    planner = CriticalPRM(checker, model, CriticalConfig(n=n, lam=lam, seed=0, selection="proportional"))
+    assert planner.n_critical == round(lam * math.log(n))
+
+
+def test_the_draw_follows_the_prediction_not_top_k_log_or_uniform(rng: np.random.Generator) -> None:
+    """A chi-square test of the draw's frequencies against the weights, with scores whose
+    top-k, log-weighted and uniform draws would give very different frequencies."""
+    from scipy import stats
+
+    w = np.array([1.0, 2.0, 4.0, 8.0, 16.0, 32.0])
+    trials = 6000
+    counts = np.bincount([draw_proportional(w, 1, rng)[0] for _ in range(trials)], minlength=len(w))
+    expected = trials * w / w.sum()
+    assert stats.chisquare(counts, expected).pvalue > 1e-3
+    for wrong in (np.eye(len(w))[-1], np.log1p(w), np.ones(len(w))):  # top-1, log-weighted, uniform
+        alt = wrong + 1e-9
+        assert stats.chisquare(counts, trials * alt / alt.sum()).pvalue < 1e-6

@@ -102,7 +102,12 @@ def test_saved_file_header(tmp_path: Path) -> None:
     data = json.loads(path.read_text())
     assert data["format"] == "cprm-box-world"
     assert data["version"] == 1
-    assert set(data) == {"format", "version", "bounds", "boxes", "family", "seed", "params", "exact", "queries"}
+    assert set(data) == {"format", "version", "bounds", "boxes", "family", "seed", "params", "exact", "queries", "passages"}
+    back = load_box_world(path)
+    assert len(back.passages) == len(world.passages) == np.sum(world.exact != -1) // 2
+    for a, b in zip(back.passages, world.passages):
+        np.testing.assert_array_equal(a.lo, b.lo)
+        np.testing.assert_array_equal(a.hi, b.hi)
     assert data["bounds"] == [[0.0, 1.0], [0.0, 1.0]]
     assert len(data["boxes"]) == world.n_boxes
     assert all(set(b) == {"min", "max"} for b in data["boxes"])

@@ -361,3 +361,33 @@ def test_make_params_returns_fresh_objects() -> None:
     a = make_params("narrow2d", {"gap": 0.01})
     b = make_params("narrow2d")
     assert b.gap == 0.02 and a is not b
+
+
+@pytest.mark.parametrize("family", ["narrow2d", "narrow3d"])
+def test_passages_are_the_free_slots_through_the_walls(family: str) -> None:
+    world = generate_world(family, 11, {"walls": 3})
+    assert len(world.passages) == 3
+    rng = np.random.default_rng(0)
+    for p in world.passages:
+        inside = p.lo + rng.random((200, world.dim)) * (p.hi - p.lo)
+        assert not world.points_collide(inside).any()  # the slot is free
+        # ... and it is a slot: just beyond it across the passage axis lies the wall.
+        beyond = inside.copy()
+        beyond[:, 1] = p.hi[1] + 1e-3
+        assert world.points_collide(beyond).all()
+        assert p.width == pytest.approx(world.params["gap"])
+
+
+def test_gap_and_thickness_ranges_draw_per_wall_and_keep_old_worlds() -> None:
+    old = generate_world("narrow2d", 5)
+    same = generate_world("narrow2d", 5, {"gap_max": 0.0})
+    np.testing.assert_array_equal(old.mins, same.mins)
+    widths, thick = [], []
+    for seed in range(40):
+        w = generate_world("narrow2d", seed, {"gap": 0.01, "gap_max": 0.03, "thickness": 0.03, "thickness_max": 0.07})
+        widths += [p.width for p in w.passages]
+        thick += [p.hi[0] - p.lo[0] for p in w.passages]
+    assert 0.01 <= min(widths) < 0.013 and 0.027 < max(widths) <= 0.03
+    assert 0.03 <= min(thick) < 0.035 and 0.065 < max(thick) <= 0.07
+    with pytest.raises(CprmInputError, match="gap_max=0.005 must be 0"):
+        generate_world("narrow2d", 0, {"gap": 0.01, "gap_max": 0.005})

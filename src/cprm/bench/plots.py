@@ -28,6 +28,8 @@ METHOD_STYLES: dict[str, tuple[str, str]] = {
     "critical-local": ("tab:orange", "^"),
     "hybrid": ("tab:green", "D"),
     "critical-exact": ("tab:purple", "v"),
+    "critical-paper": ("tab:cyan", "<"),
+    "critical-oracle": ("black", "*"),
     "ompl-prm": ("tab:brown", "P"),
     "ompl-prmstar": ("tab:pink", "X"),
 }

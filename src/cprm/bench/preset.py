@@ -9,7 +9,7 @@ from typing import Any
 
 from cprm.errors import CprmInputError
 from cprm.io import is_int, read_toml
-from cprm.planners.registry import ROADMAP_METHODS
+from cprm.planners.registry import ROADMAP_METHODS, config_class
 
 
 @dataclass
@@ -24,28 +24,37 @@ class BenchPreset:
     models: dict[str, str] = field(default_factory=dict)
     #: Method -> ascending sweep of sample budgets n.
     sweeps: dict[str, list[int]] = field(default_factory=dict)
+    #: Method -> fields of its config (e.g. Hybrid PRM's ``sigma``, a ``query_connection``),
+    #: chosen by the recorded sweeps of ``benchmarks/bench_baselines.py``.
+    configs: dict[str, dict[str, Any]] = field(default_factory=dict)
     #: OMPL's time budgets in seconds (ascending).
     ompl_budgets: list[float] = field(default_factory=lambda: [0.1, 1.0])
     stop_at: float = 1.0
-    #: The Fig. 2 example: Critical PRM with ``critical_n`` samples beside uniform with ``uniform_n``.
-    example: dict[str, int] = field(default_factory=lambda: {"critical_n": 20, "uniform_n": 1000})
 
-    def check(self, source: str) -> None:
+    def __post_init__(self) -> None:
         if not is_int(self.problems) or self.problems < 1:
-            raise CprmInputError(f"{source}: problems must be an integer >= 1, got {self.problems!r}")
+            raise CprmInputError(f"problems must be an integer >= 1, got {self.problems!r}")
         if not isinstance(self.stop_at, (int, float)) or not 0 < self.stop_at <= 1:
-            raise CprmInputError(f"{source}: stop_at must lie in (0, 1], got {self.stop_at!r}")
-        if set(self.example) != {"critical_n", "uniform_n"} or not all(is_int(v) and v >= 2 for v in self.example.values()):
-            raise CprmInputError(f"{source}: [example] needs integers critical_n and uniform_n >= 2, got {self.example}")
+            raise CprmInputError(f"stop_at must lie in (0, 1], got {self.stop_at!r}")
         bad = sorted(set(self.sweeps) - set(ROADMAP_METHODS))
         if bad:
-            raise CprmInputError(f"{source}: unknown method {bad[0]!r} in [sweeps] (known: {', '.join(ROADMAP_METHODS)})")
+            raise CprmInputError(f"unknown method {bad[0]!r} in [sweeps] (known: {', '.join(ROADMAP_METHODS)})")
         for method, values in self.sweeps.items():
             if not values or any(not is_int(v) or v < 2 for v in values) or sorted(values) != values:
-                raise CprmInputError(f"{source}: sweeps.{method} must be ascending integers >= 2, got {values}")
+                raise CprmInputError(f"sweeps.{method} must be ascending integers >= 2, got {values}")
+        bad = sorted(set(self.configs) - set(ROADMAP_METHODS))
+        if bad:
+            raise CprmInputError(f"unknown method {bad[0]!r} in [configs] (known: {', '.join(ROADMAP_METHODS)})")
+        for method, fields in self.configs.items():
+            if not isinstance(fields, dict):
+                raise CprmInputError(f"[configs.{method}] must be a table of config fields")
+            try:
+                config_class(method)(**fields)
+            except (TypeError, CprmInputError) as exc:
+                raise CprmInputError(f"[configs.{method}]: {exc}") from None
         b = self.ompl_budgets
         if not b or any(not isinstance(v, (int, float)) or not v > 0 for v in b) or sorted(b) != b:
-            raise CprmInputError(f"{source}: ompl_budgets must be ascending positive seconds, got {b}")
+            raise CprmInputError(f"ompl_budgets must be ascending positive seconds, got {b}")
 
 
 def load_bench_preset(name_or_path: str) -> BenchPreset:
@@ -56,8 +65,6 @@ def load_bench_preset(name_or_path: str) -> BenchPreset:
     if bad:
         raise CprmInputError(f"{source}: unknown key {bad[0]!r} (expected one of {sorted(names)})")
     try:
-        preset = BenchPreset(**data)
-    except TypeError as exc:
+        return BenchPreset(**data)
+    except (TypeError, CprmInputError) as exc:
         raise CprmInputError(f"{source}: {exc}") from None
-    preset.check(source)
-    return preset

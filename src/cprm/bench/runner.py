@@ -39,10 +39,11 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
-from cprm.bench.example import example_figure
+from cprm.bench.example import choose_budgets, example_figure
+from cprm.bench.passages import bridging, coverage
 from cprm.bench.preset import BenchPreset
 from cprm.bench.problems import Problem, held_out_problems, problems_from_folder, training_world_seeds
-from cprm.bench.stats import RunRecord, aggregate, headline_table, summarize
+from cprm.bench.stats import PHASES, RunRecord, aggregate, headline_table, summarize
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
 from cprm.io import atomic_write_text, make_output_dir, write_json
@@ -50,7 +51,8 @@ from cprm.learning.features import check_world
 from cprm.learning.model import CriticalityModel, load_model
 from cprm.planners.base import PRMConfig
 from cprm.planners.critical import critical_count
-from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, ROADMAP_METHODS, make
+from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, ROADMAP_METHODS, config_class, make
+from cprm.provenance import load_average, provenance
 from cprm.validation import validate_path
 
 
@@ -61,19 +63,32 @@ class Outcome:
     cost: float
     path: np.ndarray
     timings: dict[str, float]
+    coverage: float | None = None
+    bridging: float | None = None
 
 
-def run_roadmap(method: str, checker: CollisionChecker, problem: Problem, n: int, seed: int,
+def method_config(method: str, n: int, seed: int, overrides: dict[str, Any]) -> PRMConfig:
+    """The config of one run: the method's own config class, the preset's overrides."""
+    try:
+        return config_class(method)(n=n, seed=seed, **overrides)
+    except TypeError as exc:
+        raise CprmInputError(f"[configs.{method}]: {exc}") from None
+
+
+def run_roadmap(method: str, checker: CollisionChecker, problem: Problem, config: PRMConfig,
                 model: CriticalityModel | None) -> Outcome:
-    """Build ``method`` with budget n on a freshly prepared world and solve one problem.
+    """Build ``method`` on a freshly prepared world and solve one problem.
 
     The world's lazy collision structures are dropped first, so every run pays for its
-    own world preparation, as a planner facing a new world does.
+    own world preparation, as a planner facing a new world does. Coverage and bridging
+    (:mod:`cprm.bench.passages`) are measured after the timing.
     """
     checker.world.clear_caches()
-    config = PRMConfig(n=n, seed=seed, query_connection="global")
-    r = make(method, checker, config, model).plan(problem.start, problem.goal)
-    return Outcome(r.success, r.timings["total"], r.cost, r.path, r.timings)
+    planner = make(method, checker, config, model)
+    r = planner.plan(problem.start, problem.goal)
+    critical = getattr(planner, "critical_", None)
+    cover = None if critical is None else coverage(checker.world, r.roadmap.nodes[critical])
+    return Outcome(r.success, r.timings["total"], r.cost, r.path, r.timings, cover, bridging(checker.world, r.roadmap))
 
 
 def run_seed(seed: int, problem: int, point: int, method: int) -> int:
@@ -156,6 +171,7 @@ def run_benchmark(
     runs: list[dict[str, Any]] = []
     ompl_runs: dict[str, list[dict[str, Any]]] = {}
     t_bench = time.perf_counter()
+    load_at_start = load_average()
     try:
         for method in methods:
             mi = METHODS.index(method)  # a method's run seeds do not depend on which others run
@@ -164,11 +180,14 @@ def run_benchmark(
                 _run_ompl(method, mi, probs, checkers, preset.ompl_budgets, seed, records, runs, ompl_runs)
             else:
                 model = models.get(method)
-                run_roadmap(method, checkers[0], probs[0], sweeps[method][0], run_seed(seed, 0, 0, mi), model)  # warm-up
+                overrides = preset.configs.get(method, {})
+                warm = method_config(method, sweeps[method][0], run_seed(seed, 0, 0, mi), overrides)
+                run_roadmap(method, checkers[0], probs[0], warm, model)  # untimed: JIT, lazy imports
                 for pi, n in enumerate(sweeps[method]):
                     ok = 0
                     for k, (prob, checker) in enumerate(zip(probs, checkers)):
-                        o = run_roadmap(method, checker, prob, n, run_seed(seed, k, pi, mi), model)
+                        cfg = method_config(method, n, run_seed(seed, k, pi, mi), overrides)
+                        o = run_roadmap(method, checker, prob, cfg, model)
                         _record(method, n, k, o, prob, checker, records, runs)
                         ok += o.success
                     if ok >= preset.stop_at * len(probs):
@@ -177,12 +196,19 @@ def run_benchmark(
     finally:
         torch.set_num_threads(torch_threads)
         blas.restore_original_limits()
-    results = aggregate(records, len(probs))
+    results = aggregate(records, len(probs), provenance(load_at_start))
     summary = summarize(results)
     files = [write_json(out_dir / "results.json", results), write_json(out_dir / "summary.json", summary)]
     meta = {"preset": dataclasses.asdict(preset), "seed": seed, "methods": methods, "skipped": skipped,
             "problems": [p.label for p in probs], "wall_s": time.perf_counter() - t_bench,
-            "models": {m: {"name": mod.name, "preset": mod.preset.name} for m, mod in models.items()}, "runs": runs}
+            "models": {m: {"name": preset.models[m], "preset": mod.preset.name, "parameters": mod.parameters,
+                           "runtime": mod.runtime, "precision": mod.precision,
+                           "trained_on": (mod.info.get("dataset") or {}).get("params")} for m, mod in models.items()},
+            "runs": runs}
+    shown = next((m for m in ("critical", *LEARNED, "critical-oracle") if m in results["methods"]), None)
+    choice = choose_budgets(results, shown) if shown else None
+    meta["example"] = choice.rule if shown and choice else None
+    meta["configs"] = {m: preset.configs.get(m, {}) for m in methods if m in ROADMAP_METHODS}
     files.append(write_json(out_dir / "runs.json", meta))
     log_planners: dict[str, list[dict[str, Any]]] = {}
     for r in runs:
@@ -196,8 +222,8 @@ def run_benchmark(
         files.append(write_ompl_log(out_dir / "ompl.log", f"cprm_{preset.name}", log_planners, limit, seed=seed,
                                     setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
     files += plot_benchmark(results, out_dir)
-    if models and worlds is None:
-        files.append(example_figure(preset, probs[0], models.get("critical") or next(iter(models.values())), out_dir, seed))
+    if shown and choice:
+        files.append(example_figure(probs[0], shown, models.get(shown), choice, preset.configs, out_dir))
     table = headline_table(results, summary)
     atomic_write_text(out_dir / "headline.md", table + "\n")
     files.append(out_dir / "headline.md")
@@ -224,8 +250,13 @@ def _check_problems(probs: list[Problem], models: dict[str, CriticalityModel], s
         checkers.append(checker)
     for m, values in sweeps.items():
         if m in models:
-            for n in values + [preset.example["critical_n"]]:
+            for n in values:
                 critical_count(n, models[m].preset.planner.lam)
+        for p, checker in zip(probs, checkers):
+            try:  # every method's config, and the oracle's need of passages and budget
+                make(m, checker, method_config(m, values[0], 0, preset.configs.get(m, {})), models.get(m))
+            except CprmInputError as exc:
+                raise CprmInputError(f"{p.label}: {exc}") from None
     return checkers
 
 
@@ -235,11 +266,14 @@ def _record(method: str, sweep: float, k: int, o: Outcome, prob: Problem, checke
     if o.success:
         valid = validate_path(prob.world, checker.space, o.path, resolution=checker.resolution / 10).valid
     cost = o.cost if o.success else math.inf
-    records.append(RunRecord(method, sweep, k, bool(o.success), float(o.time_s), float(cost)))
+    phases = {key: float(o.timings[key]) for key in PHASES if key in o.timings}
+    records.append(RunRecord(method, sweep, k, bool(o.success), float(o.time_s), float(cost), phases or None,
+                             o.coverage, o.bridging))
     runs.append({"method": method, "n": sweep, "problem": k, "success": bool(o.success), "time_s": float(o.time_s),
                  "cost": float(cost) if o.success else None, "valid": bool(valid),
                  "segments": max(len(o.path) - 1, 0) if o.success else None,
-                 "timings": {key: float(v) for key, v in o.timings.items()}})
+                 "timings": {key: float(v) for key, v in o.timings.items()},
+                 "coverage": o.coverage, "bridging": o.bridging})
 
 
 def _run_ompl(method: str, mi: int, probs: list[Problem], checkers: list[CollisionChecker], budgets: list[float],

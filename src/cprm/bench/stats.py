@@ -35,8 +35,12 @@ BASELINE = "uniform"
 POINT_KEYS = (
     "n", "success_rate", "success_ci95", "successes", "runs",
     "mean_time_s", "median_time_s", "mean_cost", "mean_normalized_cost",
+    "mean_phases_s", "coverage", "bridging",
 )
-SUMMARY_KEYS = ("time_basis", "uniform_missing", "time_to_success", "speedup_vs_uniform")
+RESULTS_KEYS = ("problems", "methods", "provenance")
+SUMMARY_KEYS = ("time_basis", "uniform_missing", "time_to_success", "speedup_vs_uniform", "provenance")
+#: The phases of a run's time reported per sweep point (the planners' timings).
+PHASES = ("prepare", "sample", "predict", "connect", "query")
 
 #: Relative tolerance of the consistency checks (rates vs counts, speedup ratios).
 _RTOL = 1e-9
@@ -57,6 +61,12 @@ class RunRecord:
     success: bool
     time_s: float
     cost: float
+    #: Seconds per phase (those of ``PHASES`` the planner reports).
+    phases: Mapping[str, float] | None = None
+    #: Fraction of the world's passages with a critical state at them (critical methods).
+    coverage: float | None = None
+    #: Fraction of the world's passages that a roadmap edge crosses.
+    bridging: float | None = None
 
 
 def wilson_interval(successes: int, runs: int, z: float = Z95) -> tuple[float, float]:
@@ -133,7 +143,17 @@ def _group(records: Iterable[RunRecord], problems: int) -> dict[str, dict[float,
     return grouped
 
 
-def aggregate(records: Iterable[RunRecord], problems: int) -> dict[str, Any]:
+def _mean_or_none(values: list[float | None]) -> float | None:
+    known = [v for v in values if v is not None]
+    return statistics.fmean(known) if known else None
+
+
+def _mean_phases(runs: list[RunRecord]) -> dict[str, float]:
+    keys = [k for k in PHASES if all(r.phases is not None and k in r.phases for r in runs)]
+    return {k: statistics.fmean(float(r.phases[k]) for r in runs if r.phases is not None) for k in keys}
+
+
+def aggregate(records: Iterable[RunRecord], problems: int, provenance: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The ``results.json`` content: one point per method and sweep value, sorted by n.
 
     Times are over all runs (failures included), so a method that fails slowly pays for
@@ -166,9 +186,12 @@ def aggregate(records: Iterable[RunRecord], problems: int) -> dict[str, Any]:
                 "median_time_s": statistics.median(times),
                 "mean_cost": statistics.fmean(float(r.cost) for r in wins) if wins else None,
                 "mean_normalized_cost": statistics.fmean(float(r.cost) / best[r.problem] for r in wins) if wins else None,
+                "mean_phases_s": _mean_phases(runs),
+                "coverage": _mean_or_none([r.coverage for r in runs]),
+                "bridging": _mean_or_none([r.bridging for r in runs]),
             })
         methods[method] = points
-    return {"problems": problems, "methods": methods}
+    return {"problems": problems, "methods": methods, "provenance": dict(provenance or {})}
 
 
 def time_to_success(points: Sequence[tuple[float, float]], level: float) -> float | None:
@@ -227,6 +250,7 @@ def summarize(results: Mapping[str, Any]) -> dict[str, Any]:
         for method, times in tts.items():
             speedup[method] = {key: _ratio(base[key], times[key]) for key in LEVEL_KEYS}
     return {
+        "provenance": results.get("provenance", {}),
         "time_basis": "mean_time_s",
         "uniform_missing": BASELINE not in tts,
         "time_to_success": tts,
@@ -249,6 +273,27 @@ def headline_table(results: Mapping[str, Any], summary: Mapping[str, Any]) -> st
         best_rate = max(p["success_rate"] for p in points)
         row = [method, *(_cell(times[k], ".3g") for k in LEVEL_KEYS), _cell(ratio, ".2f"),
                f"{100 * best_rate:.1f}%", _cell(points[-1]["mean_normalized_cost"], ".3f")]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def _level_point(points: Sequence[Mapping[str, Any]], level: float = 0.9) -> Mapping[str, Any]:
+    """The first sweep point whose success reaches ``level`` (the last one if none does)."""
+    return next((p for p in points if p["success_rate"] >= level), points[-1])
+
+
+def phase_table(results: Mapping[str, Any], level: float = 0.9) -> str:
+    """Where each method's time goes, at its first sweep point reaching ``level``:
+    mean milliseconds per phase (``prepare``, ``sample``, ``predict``, ``connect``,
+    ``query``), with coverage and bridging of the passages where the world has them."""
+    head = ["method", "n", "success", "mean ms", *(f"{k} ms" for k in PHASES), "coverage", "bridging"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|"]
+    for method, points in results["methods"].items():
+        p = _level_point(points, level)
+        phases = p["mean_phases_s"]
+        row = [method, f"{p['n']:g}", f"{100 * p['success_rate']:.0f}%", f"{1e3 * p['mean_time_s']:.3g}",
+               *("-" if k not in phases else f"{1e3 * phases[k]:.3g}" for k in PHASES),
+               _cell(p["coverage"], ".2f"), _cell(p["bridging"], ".2f")]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
@@ -290,11 +335,19 @@ def _check_point(p: Any, problems: int, source: str, path: str) -> None:
         else:
             bound = "positive" if low == 0 else ">= 1 (best cost is the minimum over all runs)"
             _require(_is_number(p[key]) and p[key] > low, source, f"{path}.{key}", f"must be a {bound} number")
+    phases = p["mean_phases_s"]
+    _require(isinstance(phases, dict) and set(phases) <= set(PHASES)
+             and all(_is_number(v) and v >= 0 for v in phases.values()), source, f"{path}.mean_phases_s",
+             f"must map phases among {', '.join(PHASES)} to seconds >= 0")
+    for key in ("coverage", "bridging"):
+        _require(p[key] is None or (_is_number(p[key]) and 0 <= p[key] <= 1), source, f"{path}.{key}",
+                 "must be a fraction in [0, 1] or null")
 
 
 def validate_results(obj: Any, source: str = "results.json") -> None:
     """Check a ``results.json`` object field by field; the error names the bad field."""
-    _check_keys(obj, ("problems", "methods"), source, "")
+    _check_keys(obj, RESULTS_KEYS, source, "")
+    _require(isinstance(obj["provenance"], dict), source, "provenance", "must be an object")
     problems, methods = obj["problems"], obj["methods"]
     _require(isinstance(problems, int) and not isinstance(problems, bool) and problems >= 1, source, "problems",
              "must be a positive integer")
@@ -320,6 +373,7 @@ def validate_summary(obj: Any, source: str = "summary.json") -> None:
     """Check a ``summary.json`` object field by field, including that each speedup is
     the uniform time over the method's time; the error names the bad field."""
     _check_keys(obj, SUMMARY_KEYS, source, "")
+    _require(isinstance(obj["provenance"], dict), source, "provenance", "must be an object")
     _require(obj["time_basis"] == "mean_time_s", source, "time_basis", "must be \"mean_time_s\"")
     _require(isinstance(obj["uniform_missing"], bool), source, "uniform_missing", "must be true or false")
     tts, speedup = obj["time_to_success"], obj["speedup_vs_uniform"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import platform
+import time
 from pathlib import Path
 
 import click
@@ -10,6 +10,9 @@ import click
 from cprm.cli.app import command
 from cprm.errors import CprmInputError
 from cprm.io import atomic_write_text
+
+#: The benchmarks of `cprm demo --full`.
+FULL = ("narrow2d", "narrow2d-hard", "narrow3d", "narrow3d-hard")
 
 
 def _int_list(text: str | None, what: str) -> list[int] | None:
@@ -24,25 +27,45 @@ def _int_list(text: str | None, what: str) -> list[int] | None:
     return values
 
 
-def _report(folders: list[tuple[str, Path]], command: str, out: Path) -> Path:
-    """A Markdown report: the headline tables and plots of each benchmark folder."""
-    import torch
+def _report(folders: list[tuple[str, Path]], command: str, out: Path, wall_s: float) -> Path:
+    """A Markdown report: where the numbers come from, then each benchmark's tables and plots."""
+    import json
 
-    from cprm.bench.stats import headline_table, load_run
+    from cprm.bench.stats import headline_table, load_run, phase_table
 
+    first, _ = load_run(folders[0][1])
+    prov = first["provenance"]
+    code, machine, load = prov["code"], prov["machine"], prov["load_average"]
     lines = [
         "# cprm benchmark report", "",
-        f"Command: `{command}`", "",
-        f"Machine: {platform.machine()}, {platform.processor() or 'cpu'}; Python {platform.python_version()}; "
-        f"torch {torch.__version__}; every run single-threaded.", "",
-        "Time to a success level is the mean computation time (sampling, prediction, connection, search) "
-        "at which the success rate first reaches it, interpolated in log time between sweep points; "
-        "speedup = uniform's time / the method's.", "",
+        f"Command: `{command}` ({wall_s:.0f} s wall time).", "",
+        f"Code: cprm {code['cprm']}, commit {code['commit'] or 'unknown'}"
+        f"{' (with uncommitted changes)' if code['dirty'] else ''}, source digest {code['source']}.", "",
+        f"Machine: {machine['cpu']}, {machine['cores']} cores, {machine['platform']}, Python {machine['python']}; "
+        f"load average {load['start']} at the start, {load['end']} at the end of the first benchmark; "
+        f"threads {prov['threads']}; libraries {prov['libraries']}.", "",
+        "Time to a success level is the mean computation time per problem (world preparation, sampling, "
+        "prediction, connection and the query), failures included, at which the success rate first reaches "
+        "the level, interpolated in log time between sweep points; speedup = uniform's time / the method's. "
+        "For the OMPL planners the sweep value n is a time budget in seconds, not a sample count.", "",
     ]
     for name, folder in folders:
         results, summary = load_run(folder)
+        meta = json.loads((folder / "runs.json").read_text())
+        preset = meta["preset"]
         rel = folder.relative_to(out) if folder != out else Path(".")
-        lines += [f"## {name}: {results['problems']} problems", "", headline_table(results, summary), ""]
+        lines += [f"## {name}: {results['problems']} problems", "",
+                  f"Family {preset['family']} with parameters {preset['params'] or 'the defaults'}; benchmark seed "
+                  f"{meta['seed']}; {meta['wall_s']:.0f} s.", ""]
+        lines += [f"* {m}: model {v['name']} ({v['parameters']:,} weights, {v['runtime']} {v['precision']}; trained on "
+                  f"{v['trained_on']})" for m, v in meta["models"].items()]
+        lines += [f"* sweep of {m}: {preset['sweeps'].get(m, preset['ompl_budgets'])}"
+                  + (f", config {meta['configs'][m]}" if meta["configs"].get(m) else "") for m in meta["methods"]]
+        lines += ["", headline_table(results, summary), "",
+                  "Where the time goes at each method's first sweep point reaching 90% (or its last):", "",
+                  phase_table(results), ""]
+        if meta.get("example"):
+            lines += [f"Example figure: {meta['example']}.", ""]
         for png in ("success_vs_time.png", "cost_vs_time.png", "example.png"):
             if (folder / png).exists():
                 lines.append(f"![{png}]({(rel / png).as_posix()})")
@@ -96,7 +119,7 @@ def plot_bench(run_dir: str, out: str | None) -> None:
 
 @command()
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="runs/demo", show_default=True)
-@click.option("--full", is_flag=True, help="The paper-size benchmark: narrow2d and narrow3d, 50 problems each.")
+@click.option("--full", is_flag=True, help="The paper-size benchmarks: 2D and 3D, default and hard, 50 problems each.")
 @click.option("--problems", type=int, default=None, help="Override the number of problems.")
 @click.option("--seed", type=int, default=0, show_default=True)
 def demo(out_dir: str, full: bool, problems: int | None, seed: int) -> None:
@@ -104,15 +127,18 @@ def demo(out_dir: str, full: bool, problems: int | None, seed: int) -> None:
     if problems is not None and problems < 1:
         raise CprmInputError(f"--problems must be >= 1, got {problems}")
     out = Path(out_dir)
+    t0 = time.perf_counter()
     if full:
-        folders = [("narrow2d", out / "narrow2d"), ("narrow3d", out / "narrow3d")]
+        folders = [(name, out / name) for name in FULL]
         for name, folder in folders:
             click.echo(f"== {name} ==")
             _bench(name, folder, None, problems, seed, None, None)
     else:
-        folders = [("narrow2d (demo)", out)]
+        folders = [("hard 2D worlds (demo)", out)]
         _bench("demo", out, None, problems, seed, None, None)
     command = "cprm demo" + (" --full" if full else "") + (f" --problems {problems}" if problems else "")
-    report = _report(folders, command, out)
+    wall = time.perf_counter() - t0
+    report = _report(folders, command, out, wall)
+    click.echo(f"\ndemo took {wall:.0f} s")
     click.echo(f"\nreport: {report}")
     click.echo(f"files:  {out}/ (results.json, summary.json, runs.json, ompl.log, *.png)")

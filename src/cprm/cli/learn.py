@@ -72,6 +72,7 @@ def eval_model(model_name: str, data: str, max_worlds: int | None, json_out: str
     """Rank held-out states: Spearman, precision@k and AUC against a nearest-obstacle baseline."""
     from cprm.learning.evaluation import evaluate, format_table, held_out_worlds
     from cprm.learning.model import load_model
+    from cprm.provenance import provenance
 
     if json_out:
         check_output_file(json_out)
@@ -82,7 +83,8 @@ def eval_model(model_name: str, data: str, max_worlds: int | None, json_out: str
     rows = evaluate(model, worlds)
     click.echo(format_table(rows))
     if json_out:
-        write_json(json_out, {"model": model.name, "data": data, "rows": [r.to_dict() for r in rows]})
+        write_json(json_out, {"model": model.name, "data": data, "rows": [r.to_dict() for r in rows],
+                              "provenance": provenance()})
 
 
 @command("plot-model")

@@ -10,6 +10,12 @@ orientation (cos θ, sin θ for SE(2); the quaternion with qw >= 0 for SE(3)).
 Cells outside the world count as **occupied**: the world's boundary blocks the robot
 exactly as a wall does, so a patch at the edge looks like one next to a wall.
 
+A patch with no occupied cell is described by the **zero vector** (offset and
+orientation zeroed too): far from every obstacle nothing distinguishes one state from
+another, so the network's answer there is one constant, which prediction computes once
+instead of per state (``WorldInputs.counts`` tells the empty patches apart in one
+lookup).
+
 Patches are cut by one gather: each world's grid is padded by ``patch`` occupied cells,
 and a strided window view of the padded grids (``sliding_window_view``: the patch
 offsets live in its strides) is indexed with every state's world and corner cell at
@@ -42,6 +48,8 @@ class WorldInputs:
     bounds: NDArray[np.float64]
     #: ``uint8[W, *padded shape]`` grids padded with ``patch`` occupied cells (local features).
     padded: NDArray[np.uint8] | None = None
+    #: ``int32[W, ...]`` occupied cells of the patch at each padded-grid corner (local).
+    counts: NDArray[np.int32] | None = None
     #: ``float32[W, exact_size]`` exact vectors (exact features).
     exact: NDArray[np.float32] | None = None
 
@@ -68,6 +76,27 @@ def _pad(grid: NDArray[np.bool_] | NDArray[np.uint8], patch: int) -> NDArray[np.
     return np.pad(np.asarray(grid, dtype=np.uint8), patch, mode="constant", constant_values=1)
 
 
+def _window_counts(padded: NDArray[np.uint8], patch: int) -> NDArray[np.int32]:
+    """Occupied cells in every ``patch``-wide window of stacked padded grids: a running
+    sum along each axis in turn (O(cells) per axis, whatever the patch size)."""
+    counts = padded.astype(np.int32)
+    for axis in range(1, padded.ndim):
+        shape = list(counts.shape)
+        shape[axis] += 1
+        c = np.zeros(shape, dtype=np.int32)
+        inner = [slice(None)] * counts.ndim
+        inner[axis] = slice(1, None)
+        np.cumsum(counts, axis=axis, out=c[tuple(inner)])
+        hi, lo = [slice(None)] * counts.ndim, [slice(None)] * counts.ndim
+        hi[axis], lo[axis] = slice(patch, None), slice(None, -patch)
+        counts = c[tuple(hi)] - c[tuple(lo)]
+    return counts
+
+
+def _local_inputs(spec: FeatureSpec, bounds: NDArray[np.float64], padded: NDArray[np.uint8]) -> WorldInputs:
+    return WorldInputs(spec, bounds, padded=padded, counts=_window_counts(padded, spec.patch))
+
+
 def check_world(spec: FeatureSpec, world: World) -> None:
     """Refuse a world these features cannot describe."""
     if world.dim != spec.dim:
@@ -89,7 +118,7 @@ def world_inputs(spec: FeatureSpec, world: World) -> WorldInputs:
     if spec.kind == "exact":
         return WorldInputs(spec, bounds, exact=np.asarray(world.exact, dtype=np.float32)[None])  # type: ignore[attr-defined]
     grid = coarse_grid(world, spec.grid_cells)
-    return WorldInputs(spec, bounds, padded=_pad(grid, spec.patch)[None])
+    return _local_inputs(spec, bounds, _pad(grid, spec.patch)[None])
 
 
 def stacked_inputs(
@@ -106,7 +135,7 @@ def stacked_inputs(
         got = None if grids is None else grids.shape[1:]
         raise CprmInputError(f"the dataset's grids have shape {got}; the preset expects {want}")
     padded = np.stack([_pad(g, spec.patch) for g in grids])
-    return WorldInputs(spec, bounds, padded=padded)
+    return _local_inputs(spec, bounds, padded)
 
 
 def _orientation(spec: FeatureSpec, states: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -123,31 +152,146 @@ def state_width(spec: FeatureSpec) -> int:
     return spec.dim + {"none": 0, "se2": 1, "se3": 4}[spec.orientation]
 
 
+def _check_states(spec: FeatureSpec, states: NDArray[np.float64]) -> NDArray[np.float64]:
+    x = np.asarray(states, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] != state_width(spec):
+        raise CprmInputError(f"states must be float[N, {state_width(spec)}] for this model, got shape {x.shape}")
+    return x
+
+
+def _corners(inputs: WorldInputs, pos: NDArray[np.float64], w: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """Each state's patch corner (in padded-grid cells) and its offset inside its cell."""
+    spec = inputs.spec
+    lo, hi = inputs.bounds[w, :, 0], inputs.bounds[w, :, 1]
+    u = (pos - lo) / (hi - lo) * spec.grid_cells
+    cell = np.clip(np.floor(u).astype(np.intp), 0, spec.grid_cells - 1)
+    return cell - spec.patch // 2 + spec.patch, u - cell - 0.5
+
+
+def empty_patches(inputs: WorldInputs, states: NDArray[np.float64],
+                  world_index: NDArray[np.intp] | None = None) -> NDArray[np.bool_]:
+    """``True`` where a state's patch holds no occupied cell (never, for exact features)."""
+    spec = inputs.spec
+    x = _check_states(spec, states)
+    if spec.kind == "exact":
+        return np.zeros(len(x), dtype=bool)
+    assert inputs.counts is not None
+    w = np.zeros(len(x), dtype=np.intp) if world_index is None else np.asarray(world_index, dtype=np.intp)
+    corner, _ = _corners(inputs, x[:, : spec.dim], w)
+    return inputs.counts[(w, *corner.T)] == 0
+
+
+def cell_patches(inputs: WorldInputs, cells: tuple[NDArray[np.intp], ...]) -> tuple[NDArray[np.uint8], NDArray[np.bool_]]:
+    """The patches cut at the grid cells ``cells`` (per-axis index arrays, first world):
+    those of the non-empty patches, flattened, and which cells they are."""
+    spec = inputs.spec
+    assert inputs.padded is not None and inputs.counts is not None
+    at = tuple(c - spec.patch // 2 + spec.patch for c in cells)
+    busy = inputs.counts[0][at] > 0
+    # One world's view, without the world axis: indexing it is twice as fast.
+    windows = sliding_window_view(inputs.padded[0], (spec.patch,) * spec.dim)
+    picked = tuple(a[busy] for a in at)
+    return windows[picked].reshape(len(picked[0]), -1), busy
+
+
+def unique_rows(rows: NDArray[np.uint8]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Distinct binary rows: ``first`` (an index of each) and ``inverse`` (each row's
+    distinct one), so ``rows[first][inverse] == rows``. Rows are packed to bits and
+    hashed to one 64-bit key each; the result is checked exactly, and a hash collision
+    (never seen) falls back to an exact sort."""
+    if len(rows) == 0:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    packed = np.packbits(rows, axis=1)
+    width = -(-packed.shape[1] // 8) * 8
+    words = np.zeros((len(rows), width), dtype=np.uint8)
+    words[:, : packed.shape[1]] = packed
+    w64 = words.view(np.uint64)
+    key = w64[:, 0].copy()
+    with np.errstate(over="ignore"):
+        for j in range(1, w64.shape[1]):
+            key = key * np.uint64(0x9E3779B97F4A7C15) + w64[:, j]
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    new = np.ones(len(key), dtype=bool)
+    new[1:] = sorted_key[1:] != sorted_key[:-1]
+    inverse = np.empty(len(key), dtype=np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    first = order[new]
+    if not np.array_equal(w64[first][inverse], w64):
+        _, first, inverse = np.unique(w64, axis=0, return_index=True, return_inverse=True)
+    return first.astype(np.intp), inverse.reshape(-1).astype(np.intp)
+
+
 def compute_features(
     inputs: WorldInputs, states: NDArray[np.float64], world_index: NDArray[np.intp] | None = None
 ) -> NDArray[np.float32]:
     """Features ``float32[N, spec.size]`` of ``states`` in worlds ``world_index`` (default: world 0)."""
     spec = inputs.spec
-    x = np.asarray(states, dtype=np.float64)
-    if x.ndim != 2 or x.shape[1] != state_width(spec):
-        raise CprmInputError(f"states must be float[N, {state_width(spec)}] for this model, got shape {x.shape}")
+    x = _check_states(spec, states)
     w = np.zeros(len(x), dtype=np.intp) if world_index is None else np.asarray(world_index, dtype=np.intp)
-    lo = inputs.bounds[w, :, 0]
-    hi = inputs.bounds[w, :, 1]
     pos = x[:, : spec.dim]
     orient = _orientation(spec, x)
     if spec.kind == "exact":
         assert inputs.exact is not None
         return np.hstack([inputs.exact[w], pos, orient]).astype(np.float32)
-    assert inputs.padded is not None
-    cells = spec.grid_cells
-    u = (pos - lo) / (hi - lo) * cells
-    cell = np.clip(np.floor(u).astype(np.intp), 0, cells - 1)
-    offset = u - cell - 0.5
-    corner = cell - spec.patch // 2 + spec.patch  # in padded-grid cells
-    windows = sliding_window_view(inputs.padded, (spec.patch,) * spec.dim, axis=tuple(range(1, spec.dim + 1)))
+    assert inputs.padded is not None and inputs.counts is not None
+    corner, offset = _corners(inputs, pos, w)
     out = np.empty((len(x), spec.size), dtype=np.float32)
-    out[:, : spec.patch_size] = windows[(w, *corner.T)].reshape(len(x), -1)
+    at = (w, *corner.T)
+    if inputs.n_worlds == 1:  # one world's view, without the world axis, indexes twice as fast
+        windows = sliding_window_view(inputs.padded[0], (spec.patch,) * spec.dim)
+        out[:, : spec.patch_size] = windows[tuple(corner.T)].reshape(len(x), -1)
+    else:
+        windows = sliding_window_view(inputs.padded, (spec.patch,) * spec.dim, axis=tuple(range(1, spec.dim + 1)))
+        out[:, : spec.patch_size] = windows[at].reshape(len(x), -1)
     out[:, spec.patch_size : spec.patch_size + spec.dim] = offset
     out[:, spec.patch_size + spec.dim :] = orient
+    out[inputs.counts[at] == 0] = 0.0  # an empty patch is the zero vector (module docstring)
+    return out
+
+
+def symmetric_features(inputs: WorldInputs, states: NDArray[np.float64], world_index: NDArray[np.intp],
+                       rng: np.random.Generator) -> NDArray[np.float32]:
+    """Local features of ``states`` as seen through a random symmetry of the grid each:
+    a permutation of the axes and a reflection of each (8 in 2D, 48 in 3D).
+
+    Criticality is invariant under isometries of the world, and a local patch with the
+    state's offset is mapped exactly by a grid symmetry, so these are valid extra
+    training examples (data augmentation). A reflection moves an even-sided patch's
+    centre cell by one, so patches are cut one cell wider on each side and cropped after
+    the reflection. Position-only models.
+    """
+    spec = inputs.spec
+    if spec.kind != "local" or spec.orientation != "none":
+        raise CprmInputError("training.augment needs local features of a position-only model")
+    assert inputs.padded is not None
+    x = _check_states(spec, states)
+    w = np.asarray(world_index, dtype=np.intp)
+    d, p = spec.dim, spec.patch
+    corner, offset = _corners(inputs, x[:, :d], w)
+    windows = sliding_window_view(inputs.padded, (p + 2,) * d, axis=tuple(range(1, d + 1)))
+    big = windows[(w, *(corner - 1).T)]  # [N, p+2, ...], the state's cell at 1 + p // 2
+    flips = rng.random((len(x), d)) < 0.5
+    perms = np.argsort(rng.random((len(x), d)), axis=1)
+    out = np.empty((len(x), spec.size), dtype=np.float32)
+    patches = np.empty((len(x),) + (p,) * d, dtype=np.uint8)
+    keys = flips.astype(np.intp) @ (1 << np.arange(d)) * 10 + perms @ (d ** np.arange(d))
+    for key in np.unique(keys):
+        rows = np.flatnonzero(keys == key)
+        flip, perm = flips[rows[0]], perms[rows[0]]
+        g = big[rows]
+        start = []
+        for a in range(d):
+            if flip[a]:
+                g = np.flip(g, axis=1 + a)
+                start.append(p - 2 * (p // 2))  # where the reflected centre cell lands, minus p // 2
+            else:
+                start.append(1)
+        g = g[(slice(None), *(slice(s, s + p) for s in start))]
+        patches[rows] = np.transpose(g, (0, *(1 + perm)))
+        o = np.where(flip, -offset[rows], offset[rows])
+        offset[rows] = o[:, perm]
+    out[:, : spec.patch_size] = patches.reshape(len(x), -1)
+    out[:, spec.patch_size :] = offset
+    out[patches.reshape(len(x), -1).sum(axis=1) == 0] = 0.0
     return out

@@ -24,13 +24,14 @@ import torch
 from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
-from cprm.learning.features import WorldInputs, compute_features, world_inputs
-from cprm.learning.networks import ConvNet, build_network
+from cprm.learning.features import WorldInputs, cell_patches, compute_features, empty_patches, unique_rows, world_inputs
+from cprm.learning.networks import ConvNet, MLPNet, build_network
 from cprm.learning.preset import Preset
 from cprm.worlds.base import World
 
 MODEL_FORMAT = "cprm-model"
-MODEL_VERSION = 1
+#: 2: empty patches are the zero vector; presets carry the critical-state selection.
+MODEL_VERSION = 2
 #: States per network call: bounds memory, keeps batches large enough to be fast.
 PREDICT_CHUNK = 65_536
 
@@ -41,27 +42,61 @@ def bfloat16_is_fast() -> bool:
     return any(bool(getattr(torch.cpu, name, lambda: False)()) for name in probes)
 
 
+#: MLPs up to this many weights run as plain numpy matmuls by default: at the batch sizes
+#: Critical PRM predicts (hundreds to thousands of states) numpy's float32 matmul beat
+#: torch's float32 and bfloat16 calls, whose per-call cost dominates small nets
+#: (benchmarks/bench_learning.py times both).
+NUMPY_MAX_PARAMETERS = 1_000_000
+RUNTIMES = ("auto", "numpy", "torch")
+
+
 class CriticalityModel:
     """Predicts criticality ``float[N]`` of states ``float[N, D]`` in a world.
 
-    ``precision="auto"`` runs the network in bfloat16 on CPUs that multiply it natively
-    (about 4× faster than float32 for the 2D MLP here, see benchmarks/bench_learning.py;
-    predictions correlate with float32's at better than 0.999) and in float32 elsewhere. Weights are always kept in float32.
+    Runtimes: ``"numpy"`` runs an MLP as float32 numpy matmuls; ``"torch"`` runs any
+    network in torch, in bfloat16 where ``precision`` asks for it (``"auto"``: on CPUs
+    that multiply it natively, AVX512-BF16 or AMX; predictions correlate with float32's
+    at better than 0.999, which a test checks). ``runtime="auto"`` takes numpy for MLPs
+    up to ``NUMPY_MAX_PARAMETERS`` weights and torch otherwise. Weights are kept in
+    float32 whatever runs them.
     """
 
     def __init__(self, preset: Preset, network: torch.nn.Module, info: dict[str, Any] | None = None,
-                 precision: str = "auto"):
+                 precision: str = "auto", runtime: str = "auto"):
         self.preset = preset
         self.spec = preset.features
         self.network = network.eval()
         self.info = info or {}
-        self.set_precision(precision)
+        self._empty: float | None = None
+        self.set_precision(precision, runtime)
 
-    def set_precision(self, precision: str) -> None:
-        """``"float32"``, ``"bfloat16"`` or ``"auto"`` (bfloat16 where the CPU has it)."""
+    @property
+    def parameters(self) -> int:
+        return sum(p.numel() for p in self.network.parameters())
+
+    def set_precision(self, precision: str, runtime: str = "auto") -> None:
+        """Choose how the network runs (see the class docstring)."""
         if precision not in ("auto", "float32", "bfloat16"):
             raise CprmInputError(f"precision must be 'auto', 'float32' or 'bfloat16', got {precision!r}")
+        if runtime not in RUNTIMES:
+            raise CprmInputError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
+        is_mlp = isinstance(self.network, MLPNet)
+        if runtime == "numpy" and not is_mlp:
+            raise CprmInputError(f"runtime numpy runs MLPs only; model {self.name} is a {type(self.network).__name__}")
         on_cpu = next(self.network.parameters()).device.type == "cpu"
+        if runtime == "auto":
+            small = self.parameters <= NUMPY_MAX_PARAMETERS
+            runtime = "numpy" if is_mlp and on_cpu and small and precision != "bfloat16" else "torch"
+        self.runtime = runtime
+        self._layers: list[tuple[NDArray[np.float32], NDArray[np.float32]]] = []
+        self._inference: torch.nn.Module
+        if runtime == "numpy":
+            self.precision = "float32"
+            assert isinstance(self.network, MLPNet)
+            self._layers = [(m.weight.detach().cpu().numpy().T.copy(), m.bias.detach().cpu().numpy().copy())
+                            for m in self.network.body if isinstance(m, torch.nn.Linear)]
+            self._inference = self.network
+            return
         use_bf16 = precision == "bfloat16" or (precision == "auto" and on_cpu and bfloat16_is_fast())
         self.precision = "bfloat16" if use_bf16 else "float32"
         self._inference = copy.deepcopy(self.network).to(torch.bfloat16).eval() if use_bf16 else self.network
@@ -85,6 +120,17 @@ class CriticalityModel:
 
     def predict_log(self, features: NDArray[np.float32]) -> NDArray[np.float32]:
         """The network's raw output, log(1 + criticality), without gradients."""
+        if self.runtime == "numpy":
+            out = np.empty(len(features), dtype=np.float32)
+            for lo in range(0, len(features), PREDICT_CHUNK):
+                h = features[lo : lo + PREDICT_CHUNK]
+                for k, (w, b) in enumerate(self._layers):
+                    h = h @ w
+                    h += b
+                    if k < len(self._layers) - 1:
+                        np.maximum(h, 0.0, out=h)
+                out[lo : lo + len(h)] = h[:, 0]
+            return out
         out = np.empty(len(features), dtype=np.float32)
         net = self._inference
         first = next(net.parameters())
@@ -93,6 +139,13 @@ class CriticalityModel:
                 x = torch.from_numpy(np.ascontiguousarray(features[lo : lo + PREDICT_CHUNK]))
                 out[lo : lo + len(x)] = net(x.to(first.device, first.dtype)).float().cpu().numpy()
         return out
+
+    @property
+    def empty_value(self) -> float:
+        """The network's answer for an empty patch (the zero feature vector), computed once."""
+        if self._empty is None:
+            self._empty = float(self.predict_log(np.zeros((1, self.spec.size), dtype=np.float32))[0])
+        return self._empty
 
     def predict(
         self,
@@ -106,20 +159,51 @@ class CriticalityModel:
 
         Pass ``inputs`` from :meth:`condition` to reuse a world's grid across calls.
         ``log=True`` returns the network's raw output, log(1 + criticality), unclamped
-        (ranking on it keeps the order that clamping at 0 would tie).
+        (ranking on it keeps the order that clamping at 0 would tie). States whose patch
+        is empty skip the network and get its one answer there (:attr:`empty_value`).
         """
         t0 = time.perf_counter()
         inputs = inputs or self.condition(world)
-        feats = compute_features(inputs, states)
+        empty = empty_patches(inputs, states)
+        busy = np.flatnonzero(~empty)
+        feats = compute_features(inputs, np.asarray(states)[busy])
         t1 = time.perf_counter()
-        raw = self.predict_log(feats)
+        raw = np.empty(len(empty), dtype=np.float64)
+        raw[busy] = self.predict_log(feats)
+        if busy.size < len(empty):
+            raw[empty] = self.empty_value
         t2 = time.perf_counter()
         if timings is not None:
             timings["features"] = t1 - t0
             timings["network"] = t2 - t1
         if log:
-            return raw.astype(np.float64)
-        return np.maximum(np.expm1(raw.astype(np.float64)), 0.0)
+            return raw
+        return np.maximum(np.expm1(raw), 0.0)
+
+    def predict_cells(self, world: World, inputs: WorldInputs, cells: tuple[NDArray[np.intp], ...],
+                      centres: NDArray[np.float64], timings: dict[str, float] | None = None) -> NDArray[np.float64]:
+        """log(1 + criticality) at the centres of grid cells ``cells`` (per-axis indices
+        into the model's grid; ``centres`` their positions).
+
+        For local features a cell centre's features are its patch alone (offset zero),
+        so patches are cut straight from the grid and the network runs once per
+        *distinct* patch: along a straight wall every cell at the same distance sees the
+        same patch (a 2D world's 4,000 non-empty cells hold about 200 distinct ones).
+        """
+        if self.spec.kind != "local" or self.spec.orientation != "none":
+            return self.predict(world, centres, inputs=inputs, timings=timings, log=True)
+        t0 = time.perf_counter()
+        patches, busy = cell_patches(inputs, cells)
+        first, inverse = unique_rows(patches)
+        feats = np.zeros((len(first), self.spec.size), dtype=np.float32)
+        feats[:, : self.spec.patch_size] = patches[first]
+        t1 = time.perf_counter()
+        raw = np.full(len(busy), self.empty_value)
+        raw[busy] = self.predict_log(feats)[inverse]
+        if timings is not None:
+            timings["features"] = t1 - t0
+            timings["network"] = time.perf_counter() - t1
+        return raw
 
     # -- checkpoints ---------------------------------------------------------------
     def checkpoint(self, half: bool = True) -> dict[str, Any]:
@@ -184,7 +268,8 @@ def shipped_models() -> list[str]:
     return sorted(p.name[:-3] for p in resources.files("cprm.models").iterdir() if p.name.endswith(".pt"))
 
 
-def load_model(name_or_path: str | Path, device: str = "cpu", precision: str = "auto") -> CriticalityModel:
+def load_model(name_or_path: str | Path, device: str = "cpu", precision: str = "auto",
+               runtime: str = "auto") -> CriticalityModel:
     """A shipped model by name, or a checkpoint file; weights are loaded without pickle."""
     path = Path(name_or_path)
     if path.suffix == ".pt" or path.exists():
@@ -205,5 +290,5 @@ def load_model(name_or_path: str | Path, device: str = "cpu", precision: str = "
         raise CprmInputError(f"{source}: cannot read the checkpoint ({type(exc).__name__}: {_one_line(exc)})") from None
     model = _from_checkpoint(data, source)
     model.network.to(device)
-    model.set_precision(precision)
+    model.set_precision(precision, runtime)
     return model

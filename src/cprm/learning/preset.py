@@ -115,6 +115,36 @@ class NetworkConfig:
                 raise CprmInputError(f"{where}.pools needs one entry per convolution, got {self.pools}")
 
 
+#: How Critical PRM chooses its critical states (see :mod:`cprm.planners.selection`).
+SELECTIONS = ("proportional", "field")
+
+
+@dataclass
+class FieldConfig:
+    """The ``field`` selection's constants (see :mod:`cprm.planners.selection`)."""
+
+    #: Predict at every ``stride``-th cell centre of the model's grid on each axis.
+    stride: int = 1
+    #: Side, in evaluated cells, of the box average that smooths the field (odd; 1 = none).
+    smooth: int = 3
+    #: Peaks kept before the draw, per critical state.
+    pool: float = 3.0
+    #: Peaks closer than this (a fraction of the workspace's longest side) count once.
+    separation: float = 0.03
+
+    def __post_init__(self) -> None:
+        for name in ("stride", "smooth"):
+            value = getattr(self, name)
+            if not is_int(value) or value < 1:
+                raise CprmInputError(f"field.{name} must be an integer >= 1, got {value!r}", field=f"field.{name}")
+        if self.smooth % 2 == 0:
+            raise CprmInputError(f"field.smooth must be odd, got {self.smooth}", field="field.smooth")
+        if isinstance(self.pool, bool) or not isinstance(self.pool, (int, float)) or not self.pool >= 1:
+            raise CprmInputError(f"field.pool must be a number >= 1, got {self.pool!r}", field="field.pool")
+        if isinstance(self.separation, bool) or not isinstance(self.separation, (int, float)) or not 0 <= self.separation < 1:
+            raise CprmInputError(f"field.separation must lie in [0, 1), got {self.separation!r}", field="field.separation")
+
+
 @dataclass
 class PlannerPreset:
     """Critical PRM's constants (Algorithm 1)."""
@@ -126,20 +156,43 @@ class PlannerPreset:
     #: Connection radius of the critical states (``None`` = all states); a planner
     #: config's own ``critical_radius`` overrides it.
     critical_radius: float | None = None
-    #: PRM* radius multiplier of the uniform states (unless the planner config gives a
-    #: ``RoadmapConfig``).
+    #: PRM* radius multiplier the model was meant for (informative: the planner config's
+    #: ``RoadmapConfig`` sets the roadmap's).
     gamma_multiplier: float = 1.1
+    #: How critical states are chosen: ``"proportional"`` (the paper's draw from Γ·n
+    #: uniform candidates) or ``"field"`` (a draw among the peaks of the smoothed
+    #: prediction over the model's grid); see :mod:`cprm.planners.selection`.
+    selection: str = "proportional"
+    field: FieldConfig = dataclasses.field(default_factory=FieldConfig)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.field, dict):
+            unknown = sorted(set(self.field) - set(FieldConfig.__dataclass_fields__))
+            if unknown:
+                raise CprmInputError(f"unknown key planner.field.{unknown[0]}")
+            self.field = FieldConfig(**self.field)
+        if self.selection not in SELECTIONS:
+            raise CprmInputError(f"planner.selection must be one of {', '.join(SELECTIONS)}, got {self.selection!r}")
 
 
 @dataclass
 class DatasetPreset:
     """How the training labels are made (``cprm label`` arguments)."""
 
+    #: The dataset's folder name under the data directory (presets that share one
+    #: dataset name it alike; ``None`` = the family).
+    name: str | None = None
     family: str = "narrow2d"
+    #: Family parameters: the training distribution (ranges such as ``gap_max``).
+    params: dict[str, Any] = field(default_factory=dict)
     worlds: int = 1000
     n: int = 1000
     roots: int | None = None
     seed: int = 0
+
+    @property
+    def folder(self) -> str:
+        return self.name or self.family
 
 
 @dataclass
@@ -156,6 +209,9 @@ class TrainConfig:
     val_fraction: float = 0.1
     #: Balanced batches per epoch (``None`` = enough to see every critical state once).
     batches_per_epoch: int | None = None
+    #: Show each training state through a random symmetry of the grid (axis permutations
+    #: and reflections; local, position-only features): more examples for free.
+    augment: bool = False
     seed: int = 0
 
     def check(self, where: str = "training") -> None:

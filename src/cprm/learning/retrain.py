@@ -23,7 +23,8 @@ from cprm.learning.training import TrainReport, load_labelled_states, train_mode
 #: Where the shipped models live (package data).
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 #: The models cprm ships, in training order.
-SHIPPED = ("narrow2d-local", "narrow2d-exact", "narrow3d-local", "narrow3d-exact")
+SHIPPED = ("narrow2d-local", "narrow2d-local-paper", "narrow2d-exact", "narrow3d-local", "narrow3d-local-paper",
+           "narrow3d-exact")
 #: Held-out evaluation worlds per family (seed ``HELD_OUT_SEED``).
 HELD_OUT_WORLDS = 100
 HELD_OUT_SEED = 1
@@ -41,8 +42,8 @@ def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
     """The label job behind a preset's training (or held-out) dataset."""
     d = preset.dataset
     if held_out:
-        return LabelJob(family=d.family, worlds=HELD_OUT_WORLDS, n=d.n, roots=d.roots, seed=HELD_OUT_SEED)
-    return LabelJob(family=d.family, worlds=d.worlds, n=d.n, roots=d.roots, seed=d.seed)
+        return LabelJob(family=d.family, params=d.params, worlds=HELD_OUT_WORLDS, n=d.n, roots=d.roots, seed=HELD_OUT_SEED)
+    return LabelJob(family=d.family, params=d.params, worlds=d.worlds, n=d.n, roots=d.roots, seed=d.seed)
 
 
 def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:
@@ -68,8 +69,8 @@ def train_default(data_dir: str | Path, out_dir: str | Path, names: tuple[str, .
     done = []
     for name in names:
         preset = load_preset(name)
-        train_dir = ensure_dataset(dataset_job(preset), data / preset.dataset.family, progress)
-        test_dir = ensure_dataset(dataset_job(preset, held_out=True), data / f"{preset.dataset.family}-test", progress)
+        train_dir = ensure_dataset(dataset_job(preset), data / preset.dataset.folder, progress)
+        test_dir = ensure_dataset(dataset_job(preset, held_out=True), data / f"{preset.dataset.folder}-test", progress)
         model, report = train_model(preset, load_labelled_states(train_dir, preset), device=device, progress=progress)
         model.info["evaluation"] = [r.to_dict() for r in evaluate(model, held_out_worlds(test_dir))]
         path = model.save(out / f"{name}.pt", half=True)

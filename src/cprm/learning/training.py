@@ -23,10 +23,11 @@ from tqdm import tqdm
 
 from cprm.errors import CprmInputError
 from cprm.labels.store import iter_shards, read_manifest
-from cprm.learning.features import WorldInputs, compute_features, stacked_inputs, state_width
+from cprm.learning.features import WorldInputs, compute_features, stacked_inputs, state_width, symmetric_features
 from cprm.learning.model import CriticalityModel
 from cprm.learning.networks import build_network
 from cprm.learning.preset import Preset
+from cprm.provenance import load_average, provenance
 
 
 @dataclass
@@ -146,6 +147,7 @@ def train_model(
     rng = np.random.default_rng(cfg.seed)
     torch.manual_seed(cfg.seed)
     t_start = time.perf_counter()
+    load_at_start = load_average()
     train_w, val_w = split_worlds(data.inputs.n_worlds, cfg.val_fraction, rng)
     in_train = np.isin(data.world, train_w)
     critical = data.scores > 0
@@ -173,7 +175,9 @@ def train_model(
         network.train()
         total = 0.0
         for batch in balanced_batches(tr_crit, tr_other, cfg.batch_size, n_batches, rng):
-            x = torch.from_numpy(data.features(batch)).to(dev)
+            feats = (symmetric_features(data.inputs, data.states[batch], data.world[batch], rng) if cfg.augment
+                     else data.features(batch))
+            x = torch.from_numpy(feats).to(dev)
             y = target[batch].to(dev)
             optimizer.zero_grad(set_to_none=True)
             loss = torch.nn.functional.mse_loss(network(x), y)
@@ -210,5 +214,6 @@ def train_model(
         train_critical=len(tr_crit),
         val_critical=len(va_crit),
     )
-    info = {"training": report.to_dict(), "dataset": data.config, "device": str(dev), "torch": str(torch.__version__)}
+    info = {"training": report.to_dict(), "dataset": data.config, "device": str(dev), "torch": str(torch.__version__),
+            "provenance": provenance(load_at_start)}
     return CriticalityModel(preset, network.cpu(), info), report

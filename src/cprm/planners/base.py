@@ -163,13 +163,17 @@ class RoadmapPlanner:
 
     def plan(self, start: ArrayLike, goal: ArrayLike) -> PlanResult:
         """Answer one query, building the roadmap first if needed (see the module's timings)."""
-        # Bad endpoints fail before the (possibly long) roadmap build.
-        self.checker.check_free(start, "start")
-        self.checker.check_free(goal, "goal")
+        # Bad endpoints fail before the (possibly long) roadmap build; the check is part
+        # of the query's ``link`` phase.
+        t0 = time.perf_counter()
+        s = self.checker.check_free(start, "start")
+        g = self.checker.check_free(goal, "goal")
+        t_check = time.perf_counter() - t0
         if self.roadmap_ is None:
             self.build()
         assert self.roadmap_ is not None and self.build_ is not None
-        q = self.roadmap_.query(start, goal, connect=self.config.query_connection, radius=self.build_.radius)
+        q = self.roadmap_.query(s, g, connect=self.config.query_connection, radius=self.build_.radius, checked=True)
+        q.timings["link"] += t_check
         b = self.build_.timings
         query = q.timings["link"] + q.timings["search"]
         timings = {**b, **q.timings, "query": query, "total": b["build"] + query}

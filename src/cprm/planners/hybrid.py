@@ -80,8 +80,12 @@ class HybridConfig(PRMConfig):
 
     #: Exploration share ``lambda_h`` in ``(0, 1]``: every sampler keeps ``p0 >= lambda_h / K``.
     lambda_h: float = 0.5
-    #: Gaussian and bridge spread; ``None`` = 0.1 x the space's extent.
+    #: The Gaussian sampler's spread; ``None`` = 0.1 x the space's extent. Tune it per
+    #: family to the passages' scale, as the Hybrid PRM paper intends (bench presets
+    #: record the values a sweep chose).
     sigma: float | None = None
+    #: The bridge test's spread (its bridge length); ``None`` = ``sigma``.
+    bridge_sigma: float | None = None
     #: Nodes per batch (probabilities are fixed within one; see the module docstring).
     batch: int = 64
     #: Share of the randomized bridge builder's draws that are bridge tests.
@@ -91,8 +95,10 @@ class HybridConfig(PRMConfig):
         super().__post_init__()
         if not (0.0 < self.lambda_h <= 1.0):
             raise CprmInputError(f"lambda_h must lie in (0, 1], got {self.lambda_h!r}")
-        if self.sigma is not None and not (self.sigma > 0 and math.isfinite(self.sigma)):
-            raise CprmInputError(f"sigma must be a positive number, got {self.sigma!r}")
+        for name in ("sigma", "bridge_sigma"):
+            value = getattr(self, name)
+            if value is not None and not (value > 0 and math.isfinite(value)):
+                raise CprmInputError(f"{name} must be a positive number, got {value!r}", field=name)
         if isinstance(self.batch, bool) or not isinstance(self.batch, (int, np.integer)) or self.batch < 1:
             raise CprmInputError(f"batch must be an integer >= 1, got {self.batch!r}")
         if not (0.0 <= self.rbb_bridge_probability <= 1.0):
@@ -211,7 +217,7 @@ class HybridPRM(RoadmapPlanner):
         radius = rcfg.radius or prm_star_radius(cfg.n, space.manifold_dim, free_volume, rcfg.gamma_multiplier)
         biased = (
             GaussianSampler(checker, cfg.sigma),
-            RandomizedBridgeSampler(checker, cfg.sigma, cfg.rbb_bridge_probability),
+            RandomizedBridgeSampler(checker, cfg.bridge_sigma or cfg.sigma, cfg.rbb_bridge_probability),
         )
         # The probe's n states serve every uniform pick, so that arm never draws again.
         arms = [_Arm("uniform", None, probe.states, probe.attempts, probe.accepted, probe.attempts)]

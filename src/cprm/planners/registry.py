@@ -10,7 +10,10 @@ name               planner                                                needs
 ``hybrid``         :class:`HybridPRM` (Exp3 over uniform, Gaussian, RBB)
 ``critical``       :class:`CriticalPRM`, critical states linked globally  a model
 ``critical-local`` :class:`CriticalPRM`, critical states within r_n only  a model
+``critical-paper`` :class:`CriticalPRM` drawing from Γ·n uniform          a model
+                   candidates (the paper's rule, whatever the model's)
 ``critical-exact`` :class:`CriticalPRM` with an exact-input model         exact model
+``critical-oracle`` :class:`OraclePRM`: critical states placed by hand      passages
 ``ompl-prm``       OMPL's PRM with cprm's checker                         ``ompl``
 ``ompl-prmstar``   OMPL's PRM* with cprm's checker                        ``ompl``
 =================  =====================================================  ===========
@@ -26,7 +29,7 @@ from numpy.typing import ArrayLike
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
 from cprm.planners.base import PRMConfig
-from cprm.planners.critical import CriticalConfig, CriticalPRM
+from cprm.planners.critical import CriticalConfig, CriticalPRM, OraclePRM
 from cprm.planners.hybrid import HybridConfig, HybridPRM
 from cprm.planners.uniform import UniformPRM
 
@@ -34,11 +37,12 @@ if TYPE_CHECKING:
     from cprm.learning.model import CriticalityModel
     from cprm.planners.ompl import OMPLConfig
 
-ROADMAP_METHODS = ("uniform", "hybrid", "critical", "critical-local", "critical-exact")
+ROADMAP_METHODS = ("uniform", "hybrid", "critical", "critical-local", "critical-paper", "critical-exact",
+                   "critical-oracle")
 OMPL_METHODS = ("ompl-prm", "ompl-prmstar")
 METHODS = ROADMAP_METHODS + OMPL_METHODS
 #: Methods that need a criticality model.
-LEARNED = ("critical", "critical-local", "critical-exact")
+LEARNED = ("critical", "critical-local", "critical-paper", "critical-exact")
 
 
 class Planner(Protocol):
@@ -54,6 +58,16 @@ def check_method(name: str) -> str:
     if name not in METHODS:
         raise CprmInputError(f"unknown planner {name!r}; planners: {', '.join(METHODS)}", field="planner")
     return name
+
+
+def config_class(name: str) -> type[PRMConfig]:
+    """The config class a roadmap planner takes."""
+    check_method(name)
+    if name == "hybrid":
+        return HybridConfig
+    if name.startswith("critical"):
+        return CriticalConfig
+    return PRMConfig
 
 
 def make(
@@ -83,6 +97,8 @@ def make(
         return UniformPRM(checker, config)
     if name == "hybrid":
         return HybridPRM(checker, HybridConfig.from_config(config))
+    if name == "critical-oracle":
+        return OraclePRM(checker, config)
     if model is None:
         raise CprmInputError(f"model missing: planner {name} needs a criticality model (a shipped name or a checkpoint file)",
                              field="model")
@@ -92,4 +108,6 @@ def make(
     cfg = CriticalConfig.from_config(config)
     if name == "critical-local":
         cfg = dataclasses.replace(cfg, critical_connection="radius")
+    if name == "critical-paper":
+        cfg = dataclasses.replace(cfg, selection="proportional")
     return CriticalPRM(checker, model, cfg, name=name)

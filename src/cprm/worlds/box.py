@@ -17,6 +17,7 @@ import numpy as np
 
 from cprm.errors import CprmInputError
 from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
+from cprm.worlds.box_kernels import balls_hit_boxes, segments_hit_boxes
 from cprm.worlds.grid import GridWorld
 
 _FREE, _BLOCKED, _MIXED = 0, 1, 2
@@ -28,6 +29,35 @@ class Query:
 
     start: FloatArray
     goal: FloatArray
+
+
+@dataclass
+class Passage:
+    """A narrow passage: the box-shaped slot ``[lo, hi]`` through a wall, crossed along
+    ``axis`` (its mouths are the faces at ``lo[axis]`` and ``hi[axis]``)."""
+
+    lo: FloatArray
+    hi: FloatArray
+    axis: int = 0
+
+    def __post_init__(self) -> None:
+        self.lo = np.asarray(self.lo, dtype=np.float64)
+        self.hi = np.asarray(self.hi, dtype=np.float64)
+
+    @property
+    def width(self) -> float:
+        """The slot's narrowest side across the passage axis."""
+        across = np.delete(self.hi - self.lo, self.axis)
+        return float(across.min())
+
+    @property
+    def centre(self) -> FloatArray:
+        return (self.lo + self.hi) / 2
+
+    def distance(self, points: FloatArray) -> FloatArray:
+        """Euclidean distance from each point to the slot (0 inside it)."""
+        gap = np.maximum(np.maximum(self.lo - points, points - self.hi), 0.0)
+        return np.sqrt(np.einsum("...d,...d->...", gap, gap))
 
 
 @dataclass(eq=False)
@@ -46,6 +76,8 @@ class BoxWorld(World):
     params: dict[str, Any] = field(default_factory=dict)
     exact: FloatArray | None = None
     queries: list[Query] = field(default_factory=list)
+    #: The world's narrow passages, when its generator knows them (coverage, the oracle).
+    passages: list[Passage] = field(default_factory=list)
     #: Acceleration-grid cells per axis (the finer, the thinner the mixed shell).
     accel_cells: int | None = None
     #: Up to this many boxes, testing every box directly beats the grid lookup.
@@ -54,8 +86,8 @@ class BoxWorld(World):
     def __post_init__(self) -> None:
         self.bounds = check_bounds(self.bounds)
         d = self.dim
-        self.mins = np.asarray(self.mins, dtype=np.float64)
-        self.maxs = np.asarray(self.maxs, dtype=np.float64)
+        self.mins = np.ascontiguousarray(self.mins, dtype=np.float64)
+        self.maxs = np.ascontiguousarray(self.maxs, dtype=np.float64)
         for name, arr in (("mins", self.mins), ("maxs", self.maxs)):
             if arr.size == 0:
                 arr.shape = (0, d)
@@ -81,28 +113,10 @@ class BoxWorld(World):
 
     # -- exact tests ---------------------------------------------------------------
     def _exact_collide(self, centers: FloatArray, radius: float) -> BoolArray:
-        """Exact ball-versus-boxes test, one vectorized pass per box.
-
-        A ball hits a box iff its centre lies in the box grown by ``radius`` (cheap,
-        per-axis comparisons) and, near a grown corner, within ``radius`` of the box
-        itself (the distance is computed only for those few candidates).
-        """
-        hit = np.zeros(centers.shape[0], dtype=bool)
-        cols = [centers[:, k] for k in range(self.dim)]
-        for lo, hi in zip(self.mins, self.maxs):
-            inside = (cols[0] >= lo[0] - radius) & (cols[0] <= hi[0] + radius)
-            for k in range(1, self.dim):
-                inside &= (cols[k] >= lo[k] - radius) & (cols[k] <= hi[k] + radius)
-            if radius > 0.0:
-                cand = np.flatnonzero(inside & ~hit)
-                if cand.size:
-                    c = centers[cand]
-                    gap = np.maximum(np.maximum(lo - c, c - hi), 0.0)
-                    inside[cand] = np.einsum("ij,ij->i", gap, gap) <= radius * radius
-                    hit[cand] |= inside[cand]
-                continue
-            hit |= inside
-        return hit
+        """Exact ball-versus-boxes test (bounds included), compiled: each ball stops at
+        its first hit."""
+        return balls_hit_boxes(np.ascontiguousarray(centers, dtype=np.float64), float(radius), self.mins, self.maxs,
+                               self.bounds)
 
     def _accel_grid(self, radius: float) -> tuple[np.ndarray, FloatArray]:
         """Cell labels (free/blocked/mixed) for balls of ``radius``, built once."""
@@ -147,8 +161,7 @@ class BoxWorld(World):
         if self.n_boxes <= self.direct_test_max_boxes:
             hit = self._exact_collide(flat, radius)
         else:
-            hit = self._accelerated_collide(flat, radius)
-        hit |= self.out_of_bounds(flat, radius)
+            hit = self._accelerated_collide(flat, radius) | self.out_of_bounds(flat, radius)
         return hit.reshape(centers.shape[:-1])
 
     def _accelerated_collide(self, flat: FloatArray, radius: float) -> BoolArray:
@@ -187,43 +200,15 @@ class BoxWorld(World):
     def segments_collide(self, a: FloatArray, b: FloatArray) -> BoolArray:
         """``True`` where the segment ``a[i] -> b[i]`` touches a (closed) box.
 
-        The slab method, exact and with no discretization: a segment ``a + t (b - a)``,
-        ``t`` in [0, 1], meets a box iff the ``t``-intervals in which it lies inside the
-        box's slab on each axis overlap. Vectorized over segments, one pass per box,
-        with a bounding-box test first so only segments near a box are intersected.
-        Segments between in-bounds endpoints stay in the (convex) bounds, so the bounds
-        need no test.
+        The slab method, exact and with no discretization (compiled, see
+        :mod:`cprm.worlds.box_kernels`). Segments between in-bounds endpoints stay in the
+        (convex) bounds, so the bounds need no test.
         """
-        a = np.asarray(a, dtype=np.float64)
-        b = np.asarray(b, dtype=np.float64)
-        m, dim = a.shape
-        hit = np.zeros(m, dtype=bool)
-        if self.n_boxes == 0 or m == 0:
-            return hit
-        # Per-axis columns: contiguous 1-D arrays make each comparison one fast pass.
-        start = [np.ascontiguousarray(a[:, k]) for k in range(dim)]
-        step = [b[:, k] - start[k] for k in range(dim)]
-        low = [np.minimum(start[k], b[:, k]) for k in range(dim)]
-        high = [np.maximum(start[k], b[:, k]) for k in range(dim)]
-        for lo, hi in zip(self.mins.tolist(), self.maxs.tolist()):
-            near = ~hit
-            for k in range(dim):
-                near &= (high[k] >= lo[k]) & (low[k] <= hi[k])
-            idx = np.flatnonzero(near)
-            if idx.size == 0:
-                continue
-            enter, leave = np.zeros(idx.size), np.ones(idx.size)
-            for k in range(dim):
-                p, d = start[k][idx], step[k][idx]
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    t1, t2 = (lo[k] - p) / d, (hi[k] - p) / d
-                # An axis the segment does not move along passed the bounding-box test,
-                # so the segment lies inside that slab for every t: no constraint.
-                still = d == 0.0
-                np.maximum(enter, np.where(still, -np.inf, np.minimum(t1, t2)), out=enter)
-                np.minimum(leave, np.where(still, np.inf, np.maximum(t1, t2)), out=leave)
-            hit[idx] = enter <= leave
-        return hit
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        b = np.ascontiguousarray(b, dtype=np.float64)
+        if self.n_boxes == 0 or len(a) == 0:
+            return np.zeros(len(a), dtype=bool)
+        return segments_hit_boxes(a, b, self.mins, self.maxs)
 
     def segment_collides(self, a: tuple[float, ...], b: tuple[float, ...]) -> bool:
         """One segment in plain Python (for per-motion callers such as OMPL's motion validator)."""

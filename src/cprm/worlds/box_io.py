@@ -11,7 +11,8 @@
       "seed": 3,                     # optional: its seed
       "params": {"gap": 0.02},       # optional: its parameters
       "exact": [0.42, 0.31, ...],    # optional: the family's exact representation
-      "queries": [{"start": [...], "goal": [...]}]   # optional: default problems
+      "queries": [{"start": [...], "goal": [...]}],  # optional: default problems
+      "passages": [{"min": [...], "max": [...], "axis": 0}]  # optional: the narrow passages
     }
 
 Unknown top-level keys are rejected so typos do not pass silently. Every error names
@@ -30,11 +31,11 @@ import numpy as np
 
 from cprm.errors import CprmInputError
 from cprm.io import atomic_write_text
-from cprm.worlds.box import BoxWorld, Query
+from cprm.worlds.box import BoxWorld, Passage, Query
 
 FORMAT = "cprm-box-world"
 VERSION = 1
-_KEYS = {"format", "version", "bounds", "boxes", "family", "seed", "params", "exact", "queries"}
+_KEYS = {"format", "version", "bounds", "boxes", "family", "seed", "params", "exact", "queries", "passages"}
 
 
 def box_world_to_dict(world: BoxWorld) -> dict[str, Any]:
@@ -55,6 +56,8 @@ def box_world_to_dict(world: BoxWorld) -> dict[str, Any]:
         out["exact"] = world.exact.tolist()
     if world.queries:
         out["queries"] = [{"start": q.start.tolist(), "goal": q.goal.tolist()} for q in world.queries]
+    if world.passages:
+        out["passages"] = [{"min": p.lo.tolist(), "max": p.hi.tolist(), "axis": p.axis} for p in world.passages]
     return out
 
 
@@ -151,4 +154,19 @@ def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
         start = _vector(q["start"], f"{source}: field 'queries[{k}].start'", d)
         goal = _vector(q["goal"], f"{source}: field 'queries[{k}].goal'", d)
         queries.append(Query(start, goal))
-    return BoxWorld(bounds, mins, maxs, family=family, seed=seed, params=params, exact=exact_arr, queries=queries)
+    passages_raw = data.get("passages", [])
+    if not isinstance(passages_raw, list):
+        raise CprmInputError(f"{source}: field 'passages' must be a list")
+    passages = []
+    for k, q in enumerate(passages_raw):
+        if not isinstance(q, dict) or set(q) != {"min", "max", "axis"}:
+            raise CprmInputError(f"{source}: field 'passages[{k}]' must have exactly the keys 'min', 'max' and 'axis'")
+        lo = _vector(q["min"], f"{source}: field 'passages[{k}].min'", d)
+        hi = _vector(q["max"], f"{source}: field 'passages[{k}].max'", d)
+        if np.any(lo > hi):
+            raise CprmInputError(f"{source}: field 'passages[{k}]' has min > max")
+        if type(q["axis"]) is not int or not 0 <= q["axis"] < d:
+            raise CprmInputError(f"{source}: field 'passages[{k}].axis' must be an axis index in 0..{d - 1}")
+        passages.append(Passage(lo, hi, q["axis"]))
+    return BoxWorld(bounds, mins, maxs, family=family, seed=seed, params=params, exact=exact_arr, queries=queries,
+                    passages=passages)

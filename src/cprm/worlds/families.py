@@ -9,7 +9,10 @@ give the same world, so a dataset is reproducible from its manifest alone.
     each with one gap. Wall centres are at least ``min_spacing`` apart and lie in
     ``[margin, 1 - margin]``; the default query runs from the left strip to the right.
     Exact representation: the gap centres ``(x, y)``, sorted by x and padded with
-    ``-1`` to ``max_walls`` rows, flattened to ``2 * max_walls`` numbers.
+    ``-1`` to ``max_walls`` rows, flattened to ``2 * max_walls`` numbers. With
+    ``gap_max`` / ``thickness_max`` each wall draws its own gap width and thickness
+    from a range (the training distributions span them). Each world records its
+    passages (the slots through its walls) for coverage measures and the oracle.
 ``narrow3d``
     The same in the unit cube: slabs perpendicular to x, each with one square hole of
     side ``gap``. The default gap is wider than in 2D (0.05) because the chance of a
@@ -27,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from cprm.errors import CprmInputError
-from cprm.worlds.box import BoxWorld, Query
+from cprm.worlds.box import BoxWorld, Passage, Query
 
 EXACT_PAD = -1.0
 
@@ -50,6 +53,18 @@ class NarrowParams:
     margin: float = 0.1
     #: Gap centres stay this far (plus half the gap) from the outer walls.
     gap_margin: float = 0.05
+    #: When above ``gap``, each wall's gap is drawn uniformly from [gap, gap_max].
+    gap_max: float = 0.0
+    #: When above ``thickness``, each wall's thickness is drawn from [thickness, thickness_max].
+    thickness_max: float = 0.0
+
+    @property
+    def widest_gap(self) -> float:
+        return max(self.gap, self.gap_max)
+
+    @property
+    def thickest(self) -> float:
+        return max(self.thickness, self.thickness_max)
 
     def check(self) -> None:
         """Reject parameter sets that cannot produce a valid world."""
@@ -62,15 +77,19 @@ class NarrowParams:
                 raise CprmInputError(f"param {name} must be positive, got {getattr(self, name)}")
         if not self.gap_margin >= 0:
             raise CprmInputError(f"param gap_margin must be non-negative, got {self.gap_margin}")
-        if self.gap + 2 * self.gap_margin >= 1:
-            raise CprmInputError(f"param gap={self.gap} with gap_margin={self.gap_margin} leaves no room for walls")
-        if self.thickness >= self.min_spacing:
-            raise CprmInputError(f"param thickness={self.thickness} must be below min_spacing={self.min_spacing}")
+        for name, low in (("gap_max", self.gap), ("thickness_max", self.thickness)):
+            value = getattr(self, name)
+            if value != 0.0 and not value >= low:
+                raise CprmInputError(f"param {name}={value} must be 0 (off) or at least {name[:-4]}={low}")
+        if self.widest_gap + 2 * self.gap_margin >= 1:
+            raise CprmInputError(f"param gap={self.widest_gap} with gap_margin={self.gap_margin} leaves no room for walls")
+        if self.thickest >= self.min_spacing:
+            raise CprmInputError(f"param thickness={self.thickest} must be below min_spacing={self.min_spacing}")
         # The default start sits at x = margin / 2; it clears the first wall's face
         # (at x >= margin - thickness / 2) only when margin > thickness.
-        if self.margin <= self.thickness or self.margin >= 0.5:
+        if self.margin <= self.thickest or self.margin >= 0.5:
             raise CprmInputError(
-                f"param margin={self.margin} must lie between thickness={self.thickness} and 0.5"
+                f"param margin={self.margin} must lie between thickness={self.thickest} and 0.5"
             )
         band = 1 - 2 * self.margin
         need = (max(self.walls, 1) if self.walls else self.max_walls) - 1
@@ -102,11 +121,19 @@ def _default_query(rng: np.random.Generator, p: NarrowParams, d: int) -> Query:
 def _narrow(rng: np.random.Generator, p: NarrowParams, d: int, name: str) -> BoxWorld:
     p.check()
     xs = _wall_positions(rng, p)
-    half_gap, half_t = p.gap / 2, p.thickness / 2
-    centres = rng.uniform(p.gap_margin + half_gap, 1 - p.gap_margin - half_gap, size=(len(xs), d - 1))
-    mins, maxs = [], []
-    for x, c in zip(xs, centres):
+    reach = p.gap_margin + p.gap / 2
+    centres = rng.uniform(reach, 1 - reach, size=(len(xs), d - 1))
+    # Ranges draw after the centres, so worlds without them are those of earlier versions.
+    gaps = rng.uniform(p.gap, p.gap_max, len(xs)) if p.gap_max > p.gap else np.full(len(xs), p.gap)
+    thick = (rng.uniform(p.thickness, p.thickness_max, len(xs)) if p.thickness_max > p.thickness
+             else np.full(len(xs), p.thickness))
+    # A wider gap than the centre's range allowed for keeps gap_margin from the outer walls.
+    centres = np.clip(centres, p.gap_margin + gaps[:, None] / 2, 1 - p.gap_margin - gaps[:, None] / 2)
+    mins, maxs, passages = [], [], []
+    for x, c, gap, th in zip(xs, centres, gaps, thick):
+        half_gap, half_t = gap / 2, th / 2
         x0, x1 = x - half_t, x + half_t
+        passages.append(Passage(np.concatenate([[x0], c - half_gap]), np.concatenate([[x1], c + half_gap])))
         if d == 2:
             (y,) = c
             mins += [[x0, 0.0], [x0, y + half_gap]]
@@ -125,6 +152,7 @@ def _narrow(rng: np.random.Generator, p: NarrowParams, d: int, name: str) -> Box
         params=dataclasses.asdict(p),
         exact=exact.ravel(),
         queries=[_default_query(rng, p, d)],
+        passages=passages,
     )
 
 

@@ -1,0 +1,64 @@
+"""How a roadmap meets a world's narrow passages: coverage by critical states, and bridging.
+
+Both measures need a world that records its passages (the narrow-passage families do)
+and are ``None`` otherwise.
+
+* **coverage**: the fraction of passages with a critical state in the passage or at its
+  mouth, that is, within one passage width of the slot.
+* **bridging**: the fraction of passages that some roadmap edge crosses: the edge
+  passes the passage's mid-plane inside the slot. A roadmap path through a passage
+  needs such an edge, so an unbridged passage is one the roadmap cannot use.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cprm.roadmap import Roadmap
+from cprm.worlds.base import World
+from cprm.worlds.box import BoxWorld, Passage
+
+
+def _passages(world: World) -> list[Passage]:
+    return world.passages if isinstance(world, BoxWorld) else []
+
+
+def coverage(world: World, critical: NDArray[np.float64]) -> float | None:
+    """Fraction of passages with a critical state (positions ``critical[:, :d]``) within
+    a passage width of the slot."""
+    passages = _passages(world)
+    if not passages:
+        return None
+    pos = np.asarray(critical, dtype=np.float64)[:, : world.dim]
+    if len(pos) == 0:
+        return 0.0
+    return float(np.mean([bool((p.distance(pos) <= p.width).any()) for p in passages]))
+
+
+def crossing_edges(passage: Passage, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Which segments ``a[i] -> b[i]`` cross the passage's mid-plane inside the slot."""
+    ax = passage.axis
+    mid = passage.centre[ax]
+    da = a[:, ax] - mid
+    db = b[:, ax] - mid
+    crosses = (da * db <= 0) & (da != db)
+    idx = np.flatnonzero(crosses)
+    t = da[idx] / (da[idx] - db[idx])
+    point = a[idx] + t[:, None] * (b[idx] - a[idx])
+    across = [k for k in range(a.shape[1]) if k != ax]
+    inside = np.all((point[:, across] >= passage.lo[across]) & (point[:, across] <= passage.hi[across]), axis=1)
+    out = np.zeros(len(a), dtype=bool)
+    out[idx[inside]] = True
+    return out
+
+
+def bridging(world: World, roadmap: Roadmap) -> float | None:
+    """Fraction of passages crossed by at least one roadmap edge."""
+    passages = _passages(world)
+    if not passages:
+        return None
+    i, j, _ = roadmap.edges()
+    pos = roadmap.space.position(roadmap.nodes)
+    a, b = pos[i], pos[j]
+    return float(np.mean([bool(crossing_edges(p, a, b).any()) for p in passages]))

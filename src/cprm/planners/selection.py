@@ -1,0 +1,174 @@
+"""Choosing Critical PRM's critical states from a criticality model.
+
+``proportional`` (the paper's Algorithm 1)
+    Γ·n uniform free candidates; k of them drawn without replacement with probability
+    proportional to the predicted criticality.
+``field``
+    The model is asked once about the whole world: at the centre of every
+    ``stride``-th cell of its coarse grid (free cells; an empty patch costs nothing,
+    see :mod:`cprm.learning.features`). The field is smoothed by a box average over
+    ``smooth`` cells per axis (obstacle cells count zero), its local maxima at least
+    ``separation`` apart are found, and k of the ``pool`` × k best are drawn, without
+    replacement, with probability proportional to their smoothed criticality.
+
+    Why: the prediction peaks on a passage's axis, at its ends, and a proportional
+    draw from uniform candidates rarely finds those thin peaks (a candidate must land
+    in them) and piles its draws onto one passage. The peaks of the raw field sit just
+    inside a slot, where a globally linked state sees out of it only through a cone;
+    averaging over neighbouring cells moves them to the mouths, where a state sees
+    its whole side and its partner at the other mouth (the hand-placed oracle shows
+    that such pairs bridge a passage). Separation makes a peak count once; the draw
+    keeps the paper's rule among the peaks.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from cprm.collision import CollisionChecker
+from cprm.errors import CprmInputError
+from cprm.learning.preset import FieldConfig
+from cprm.samplers import UniformSampler
+
+if TYPE_CHECKING:
+    from cprm.learning.features import WorldInputs
+    from cprm.learning.model import CriticalityModel
+
+FloatArray = NDArray[np.float64]
+#: Field cells per axis for exact-input models, which have no grid of their own.
+DEFAULT_FIELD_CELLS = {2: 100, 3: 36}
+
+
+def draw_proportional(weights: NDArray[np.float64], k: int, rng: np.random.Generator) -> NDArray[np.intp]:
+    """k distinct indices drawn with probability proportional to ``weights`` (>= 0).
+
+    Sequential sampling without replacement (numpy's ``choice``). States predicted at
+    exactly 0 keep a vanishing weight so that k draws always exist.
+    """
+    w = np.asarray(weights, dtype=np.float64)
+    if k > len(w):
+        raise CprmInputError(f"cannot draw {k} critical states from {len(w)} candidates")
+    if k == 0:
+        return np.zeros(0, dtype=np.intp)
+    floor = 1e-12 * max(float(w.max(initial=0.0)), 1.0)
+    p = np.maximum(w, 0.0) + floor
+    return np.sort(rng.choice(len(w), size=k, replace=False, p=p / p.sum()))
+
+
+@dataclass
+class Selection:
+    """The chosen critical states, their predicted criticality and what choosing cost."""
+
+    states: FloatArray
+    scores: FloatArray
+    #: States predicted (candidates, lattice and proposals).
+    predicted: int
+    #: Candidate draws (``proportional``) and their acceptance, for the free volume.
+    attempts: int
+    accepted: int
+    timings: dict[str, float]
+
+
+def _predict(model: CriticalityModel, checker: CollisionChecker, inputs: WorldInputs, states: FloatArray,
+             timings: dict[str, float], log: bool) -> FloatArray:
+    """The model's answer for ``states``, its wall time added to ``timings["predict"]``
+    (and the model's own split into ``features`` and ``network``)."""
+    t: dict[str, float] = {}
+    t0 = time.perf_counter()
+    out = model.predict(checker.world, states, inputs=inputs, timings=t, log=log)
+    timings["predict"] += time.perf_counter() - t0
+    timings["features"] += t.get("features", 0.0)
+    timings["network"] += t.get("network", 0.0)
+    return out
+
+
+def select_proportional(model: CriticalityModel, checker: CollisionChecker, inputs: WorldInputs, k: int,
+                        n_candidates: int, rng: np.random.Generator) -> Selection:
+    """Algorithm 1, lines 2-3."""
+    timings = {"predict": 0.0, "features": 0.0, "network": 0.0}
+    batch = UniformSampler(checker).sample(n_candidates, rng)
+    scores = _predict(model, checker, inputs, batch.states, timings, log=False)
+    chosen = draw_proportional(scores, k, rng)
+    return Selection(batch.states[chosen], scores[chosen], len(batch.states), batch.attempts, batch.accepted, timings)
+
+
+def _separated(states: FloatArray, order: NDArray[np.intp], radius: float, limit: int, space: Any) -> list[int]:
+    """Greedy non-maximum suppression: in ``order``, keep states whose positions are no
+    closer than ``radius`` to one already kept, until ``limit``."""
+    m = len(states)
+    pos = space.position(states)
+    gap = pos[:, None, :] - pos[None, :, :]
+    near = np.einsum("ijk,ijk->ij", gap, gap) <= radius * radius
+    taken = np.zeros(m, dtype=bool)
+    keep: list[int] = []
+    for i in order.tolist():
+        if not taken[i]:
+            keep.append(i)
+            taken |= near[i]
+            if len(keep) == limit:
+                break
+    return keep
+
+
+def cell_centres(checker: CollisionChecker, cells: int,
+                  stride: int) -> tuple[FloatArray, tuple[NDArray[np.intp], ...], tuple[int, ...]]:
+    """Every ``stride``-th cell of a ``cells``-per-axis grid over the workspace: their
+    centres, their per-axis indices, and the shape of the strided grid."""
+    lo, hi = checker.space.bounds[:, 0], checker.space.bounds[:, 1]
+    index = np.arange(stride // 2, cells, stride)
+    ij = np.meshgrid(*[index] * len(lo), indexing="ij")
+    shape = ij[0].shape
+    flat = tuple(a.ravel() for a in ij)
+    centres = np.column_stack([lo[k] + (hi[k] - lo[k]) * (flat[k] + 0.5) / cells for k in range(len(lo))])
+    return centres, flat, shape
+
+
+def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: WorldInputs, k: int,
+                 config: FieldConfig, rng: np.random.Generator) -> Selection:
+    """The ``field`` selection (module docstring)."""
+    timings = {"predict": 0.0, "features": 0.0, "network": 0.0}
+    space = checker.space
+    if space.dim != space.workspace_dim:
+        raise CprmInputError(f"selection field needs a position-only model and space, not {space.name}; "
+                             "use selection proportional", field="selection")
+    if k == 0:
+        return Selection(np.zeros((0, space.dim)), np.zeros(0), 0, 0, 0, timings)
+    spec = model.spec
+    cells = spec.grid_cells if spec.kind == "local" else DEFAULT_FIELD_CELLS[spec.dim]
+    centres, index, shape = cell_centres(checker, cells, config.stride)
+    free = checker.check_states(centres)
+    value = np.zeros(len(centres))
+    t: dict[str, float] = {}
+    t0 = time.perf_counter()
+    value[free] = model.predict_cells(checker.world, inputs, tuple(a[free] for a in index), centres[free], t)
+    timings["predict"] += time.perf_counter() - t0
+    timings["features"] += t.get("features", 0.0)
+    timings["network"] += t.get("network", 0.0)
+    grid, open_ = value.reshape(shape), free.reshape(shape)
+    smooth = ndimage.uniform_filter(np.where(open_, grid, 0.0), size=config.smooth, mode="constant")
+    smooth = np.where(open_, smooth, -np.inf)
+    peaks = np.flatnonzero(((smooth >= ndimage.maximum_filter(smooth, size=3, mode="nearest")) & open_).ravel())
+    if len(peaks) < k:  # too few distinct peaks: the best other free cells fill up
+        rest = np.setdiff1d(np.flatnonzero(free), peaks)
+        peaks = np.concatenate([peaks, rest[np.argsort(-smooth.ravel()[rest], kind="stable")]])
+    if len(peaks) < k:
+        raise CprmInputError(f"the field holds {len(peaks)} free cells, fewer than the {k} critical states asked for",
+                             field="n")
+    flat = smooth.ravel()
+    # Separation is greedy over the best peaks only (a flat field's plateau is all peaks).
+    want = max(k, int(np.ceil(config.pool * k)))
+    order = peaks[np.argsort(-flat[peaks], kind="stable")][: 4 * want]
+    side = float((space.bounds[:, 1] - space.bounds[:, 0]).max())
+    pool = [int(order[i]) for i in _separated(centres[order], np.arange(len(order)), config.separation * side, want, space)]
+    if len(pool) < k:
+        pool += [int(i) for i in order if int(i) not in pool][: k - len(pool)]
+    pool_idx = np.asarray(pool, dtype=np.intp)
+    scores = np.maximum(np.expm1(flat[pool_idx]), 0.0)
+    chosen = pool_idx[draw_proportional(scores, k, rng)]
+    return Selection(centres[chosen], np.maximum(np.expm1(flat[chosen]), 0.0), int(free.sum()), 0, 0, timings)

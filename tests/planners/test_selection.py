@@ -1,0 +1,170 @@
+"""Choosing critical states: the field selection, the hand-placed oracle, and the passage
+measures (coverage, bridging) the benchmark reports."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cprm.bench.passages import bridging, coverage, crossing_edges
+from cprm.collision import CollisionChecker
+from cprm.errors import CprmInputError
+from cprm.learning.model import CriticalityModel
+from cprm.learning.preset import FieldConfig, load_preset
+from cprm.planners.critical import ORACLE_OFFSET, CriticalConfig, CriticalPRM, OraclePRM
+from cprm.planners.registry import make
+from cprm.planners.selection import select_field
+from cprm.roadmap import Roadmap
+from cprm.worlds import BoxWorld, generate_world
+from cprm.worlds.box import Passage
+
+
+class Stub(CriticalityModel):
+    """A stand-in h_θ defined by ``predict`` alone (cells are predicted at their centres)."""
+
+    def predict_cells(self, world, inputs, cells, centres, timings=None):  # type: ignore[override]
+        return self.predict(world, centres, inputs=inputs, timings=timings, log=True)
+
+
+class PeaksModel(Stub):
+    """A stand-in h_θ with known peaks: log-criticality falls off from each ``peak``;
+    the first peak is the highest."""
+
+    peaks: np.ndarray
+
+    def predict(self, world, states, inputs=None, timings=None, log=False):  # type: ignore[override]
+        if timings is not None:
+            timings.update(features=0.0, network=0.0)
+        d = np.linalg.norm(states[:, None, :2] - self.peaks[None], axis=2)
+        height = 10.0 - np.arange(len(self.peaks))  # distinct heights
+        raw = np.max(height[None] - d / 0.01, axis=1)
+        return raw if log else np.maximum(np.expm1(raw), 0.0)
+
+
+def _peaks_model(peaks: list[list[float]]) -> PeaksModel:
+    model = PeaksModel.untrained(load_preset("narrow2d-local"))
+    model.peaks = np.array(peaks)
+    return model
+
+
+EMPTY = BoxWorld(np.array([[0.0, 1], [0, 1]]), np.zeros((0, 2)), np.zeros((0, 2)))
+
+
+def test_field_selection_finds_every_peak_once() -> None:
+    peaks = [[0.205, 0.305], [0.705, 0.805], [0.505, 0.105], [0.905, 0.505]]
+    model = _peaks_model(peaks)
+    checker = CollisionChecker.point_robot(EMPTY)
+    rng = np.random.default_rng(0)
+    sel = select_field(model, checker, model.condition(EMPTY), 4, FieldConfig(smooth=1, pool=1.0), rng)
+    # The field is evaluated at cell centres (0.01 apart): each peak is found to within half a cell.
+    got = sel.states[np.argsort(sel.states[:, 0] + 10 * sel.states[:, 1])]
+    want = np.array(peaks)[np.argsort(np.array(peaks)[:, 0] + 10 * np.array(peaks)[:, 1])]
+    np.testing.assert_allclose(got, want, atol=0.0051)
+    assert sel.predicted == 100 * 100  # one prediction per (free) cell, in one call
+
+
+def test_field_selection_draws_among_peaks_in_proportion() -> None:
+    """With a pool of 2 peaks and k = 1, the draw picks the higher peak e times as often
+    as the lower (log-criticality 10 against 9)."""
+    model = _peaks_model([[0.305, 0.305], [0.705, 0.705]])
+    checker = CollisionChecker.point_robot(EMPTY)
+    inputs = model.condition(EMPTY)
+    rng = np.random.default_rng(1)
+    first = 0
+    trials = 600
+    for _ in range(trials):
+        s = select_field(model, checker, inputs, 1, FieldConfig(smooth=1, pool=2.0), rng).states[0]
+        first += s[0] < 0.5
+    p = (np.e**10 - 1) / (np.e**10 - 1 + np.e**9 - 1)
+    assert abs(first / trials - p) < 4 * np.sqrt(p * (1 - p) / trials)
+
+
+def test_smoothing_moves_a_peak_out_of_a_slot_to_its_mouth() -> None:
+    """A one-cell-wide ridge of high values inside a slot against a broad plateau at
+    its mouth: the raw maximum lies in the slot, the smoothed one at the mouth."""
+    world = BoxWorld(np.array([[0.0, 1], [0, 1]]), np.array([[0.4, 0.0], [0.4, 0.51]]), np.array([[0.6, 0.49], [0.6, 1.0]]))
+
+    class Ridge(Stub):
+        def predict(self, world, states, inputs=None, timings=None, log=False):  # type: ignore[override]
+            x, y = states[:, 0], states[:, 1]
+            in_slot = (x > 0.4) & (x < 0.6)
+            raw = np.where(in_slot, 6.0, np.where((x < 0.4) & (x > 0.33) & (np.abs(y - 0.5) < 0.04), 5.0, 0.0))
+            return raw if log else np.expm1(raw)
+
+    model = Ridge.untrained(load_preset("narrow2d-local"))
+    checker = CollisionChecker.point_robot(world)
+    inputs = model.condition(world)
+    raw = select_field(model, checker, inputs, 1, FieldConfig(smooth=1, pool=1.0), np.random.default_rng(0))
+    smooth = select_field(model, checker, inputs, 1, FieldConfig(smooth=3, pool=1.0), np.random.default_rng(0))
+    assert 0.4 < raw.states[0, 0] < 0.6
+    assert 0.33 < smooth.states[0, 0] < 0.4
+
+
+def test_field_selection_needs_a_position_only_space() -> None:
+    from cprm.spaces import SE2Space
+
+    model = _peaks_model([[0.5, 0.5]])
+    checker = CollisionChecker(EMPTY, SE2Space())
+    with pytest.raises(CprmInputError, match="selection field needs a position-only"):
+        select_field(model, checker, model.condition(EMPTY), 2, FieldConfig(), np.random.default_rng(0))
+
+
+def test_critical_prm_with_the_field_selection() -> None:
+    world = generate_world("narrow2d", 11, {"walls": 2})
+    peaks = [[p.lo[0] - 0.005, p.centre[1]] for p in world.passages] + [[p.hi[0] + 0.005, p.centre[1]] for p in world.passages]
+    model = _peaks_model(peaks)
+    checker = CollisionChecker.point_robot(world)
+    planner = CriticalPRM(checker, model, CriticalConfig(n=30, lam=1.2, seed=0, selection="field",
+                                                         field={"smooth": 1, "pool": 1.0})).build()
+    assert planner.n_critical == 4 and planner.selection == "field"
+    assert coverage(world, planner.roadmap_.nodes[planner.critical_]) == 1.0
+
+
+# -- the oracle -------------------------------------------------------------------------------
+
+
+def test_oracle_places_two_states_per_passage_on_its_axis_outside_the_mouths() -> None:
+    world = generate_world("narrow2d", 3, {"walls": 3})
+    checker = CollisionChecker.point_robot(world)
+    oracle = make("critical-oracle", checker, CriticalConfig(n=20, seed=0))
+    assert isinstance(oracle, OraclePRM) and oracle.n_critical == 6
+    states = oracle.states
+    for p, (left, right) in zip(world.passages, states.reshape(-1, 2, 2)):
+        np.testing.assert_allclose([left[1], right[1]], p.centre[1])  # on the axis
+        np.testing.assert_allclose(left[0], p.lo[0] - ORACLE_OFFSET * p.width)
+        np.testing.assert_allclose(right[0], p.hi[0] + ORACLE_OFFSET * p.width)
+    r = oracle.plan(world.queries[0].start, world.queries[0].goal)
+    assert bridging(world, r.roadmap) == 1.0
+    with pytest.raises(CprmInputError, match="needs a world that records its passages"):
+        make("critical-oracle", CollisionChecker.point_robot(EMPTY), CriticalConfig(n=20))
+    with pytest.raises(CprmInputError, match="n=6 must exceed the oracle's 6"):
+        make("critical-oracle", checker, CriticalConfig(n=6))
+
+
+# -- coverage and bridging ----------------------------------------------------------------------
+
+
+SLOT = Passage(np.array([0.45, 0.4]), np.array([0.55, 0.42]))
+WALL = BoxWorld(np.array([[0.0, 1], [0, 1]]), np.array([[0.45, 0.0], [0.45, 0.42]]), np.array([[0.55, 0.4], [0.55, 1.0]]),
+                passages=[SLOT])
+
+
+def test_coverage_known_answers() -> None:
+    assert SLOT.width == pytest.approx(0.02)
+    assert coverage(WALL, np.array([[0.44, 0.41]])) == 1.0  # at the mouth
+    assert coverage(WALL, np.array([[0.5, 0.41]])) == 1.0  # inside
+    assert coverage(WALL, np.array([[0.42, 0.41]])) == 0.0  # 0.03 out: more than a width away
+    assert coverage(WALL, np.zeros((0, 2))) == 0.0
+    assert coverage(EMPTY, np.array([[0.5, 0.5]])) is None
+
+
+def test_bridging_counts_edges_through_the_slot() -> None:
+    a = np.array([[0.3, 0.41], [0.3, 0.2], [0.5, 0.41], [0.3, 0.41]])
+    b = np.array([[0.7, 0.41], [0.7, 0.2], [0.7, 0.41], [0.44, 0.41]])
+    #              through      through the wall   from inside, across the mid-plane   stops short
+    np.testing.assert_array_equal(crossing_edges(SLOT, a, b), [True, False, True, False])
+    checker = CollisionChecker.point_robot(WALL)
+    rm = Roadmap(checker, np.array([[0.3, 0.41], [0.7, 0.41], [0.3, 0.9]]))
+    assert bridging(WALL, rm) == 0.0
+    rm.connect_radius(0.5)
+    assert rm.n_edges >= 1 and bridging(WALL, rm) == 1.0
