@@ -7,8 +7,8 @@ success is read off. The settings that reach 90% soonest go into the preset's
 ``[configs]`` by hand, citing this output (benchmarks/results/baselines-<preset>.txt).
 
 1. Hybrid PRM: the Gaussian spread ``sigma``, then the bridge length ``bridge_sigma``
-   at the best ``sigma`` (fractions of the workspace's longest side; the earlier
-   default was 0.1 of the extent, far wider than the passages).
+   at the best ``sigma`` (world units: the families live in the unit square and cube;
+   the default is 0.1 of the space's extent, far wider than the passages).
 2. The query connection of uniform PRM and Hybrid PRM: ``radius`` or ``global``.
 3. Critical PRM's selection (``proportional``, the paper's draw, or ``refine``) and λ.
 
@@ -69,7 +69,7 @@ def main() -> None:
         rows += [time_to_90(preset, "hybrid", {"sigma": sigma, "bridge_sigma": b}, args.problems)
                  for b in (0.005, 0.01, 0.02, 0.05, 0.1) if b != sigma]
         out["rows"]["hybrid"] = rows
-        emit(table("1. Hybrid PRM: Gaussian spread sigma and bridge length (fractions of the longest side)",
+        emit(table("1. Hybrid PRM: Gaussian spread sigma and bridge length (world units)",
                    ["sigma", "bridge_sigma", "time to 90% (s)", "best success"],
                    [[r["config"]["sigma"], r["config"]["bridge_sigma"], cell(r["time_to_90_s"]),
                      f"{r['best_success']:.0%}"] for r in rows]))

@@ -20,10 +20,10 @@ import argparse
 import statistics
 import time
 
-import harness  # noqa: F401  (one BLAS thread; import before numpy)
 import numpy as np
 import torch
 
+import harness  # noqa: F401  (one BLAS thread; import before numpy)
 from cprm.bench.problems import held_out_problems
 from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.learning.model import load_model

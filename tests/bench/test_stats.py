@@ -212,16 +212,27 @@ def test_summary_without_uniform() -> None:
     summary = summarize(out)
     validate_summary(summary)
     assert summary["uniform_missing"] is True and summary["speedup_vs_uniform"] == {}
-    assert "| critical | 1 | 1 | 1 | n/a | 100.0% | 1.000 |" in headline_table(out, summary)
+    assert "| critical | 1 | 1 | 1 | n/a | 100.0% | 1.000 | n/a | n/a |" in headline_table(out, summary)
 
 
 def test_headline_table(results: dict) -> None:
     table = headline_table(results, summarize(results)).splitlines()
     assert len(table) == 2 + 3
     assert table[0].startswith("| method | time to 50% (s) |")
-    assert table[2] == "| uniform | 1 | 3.16 | 6.31 | 1.00 | 100.0% | 1.250 |"
-    assert table[3] == "| critical | 0.5 | 0.5 | 0.5 | 12.62 | 100.0% | 1.100 |"
-    assert table[4] == "| ompl-prm | 0.5 | n/a | n/a | n/a | 50.0% | 1.100 |"
+    assert table[2] == "| uniform | 1 | 3.16 | 6.31 | 1.00 | 100.0% | 1.250 | n/a | n/a |"
+    assert table[3] == "| critical | 0.5 | 0.5 | 0.5 | 12.62 | 100.0% | 1.100 | n/a | n/a |"
+    assert table[4] == "| ompl-prm | 0.5 | n/a | n/a | n/a | 50.0% | 1.100 | n/a | n/a |"
+
+
+def test_coverage_bridging_and_phases_are_means_over_the_runs() -> None:
+    recs = [RunRecord("critical", 20, 0, True, 1.0, 1.0, {"sample": 0.25, "predict": 0.5}, 1.0, 0.5),
+            RunRecord("critical", 20, 1, False, 3.0, math.inf, {"sample": 0.75, "predict": 1.5}, 0.5, None)]
+    point = aggregate(recs, problems=2)["methods"]["critical"][0]
+    assert point["mean_phases_s"] == {"sample": 0.5, "predict": 1.0}
+    assert point["coverage"] == 0.75 and point["bridging"] == 0.5  # unknown values are left out
+    assert point["mean_time_s"] == 2.0  # over all runs, the failure included
+    table = headline_table(aggregate(recs, 2), summarize(aggregate(recs, 2))).splitlines()
+    assert table[2].endswith("| 0.75 | 0.50 |")
 
 
 # --- schema checks -------------------------------------------------------------------

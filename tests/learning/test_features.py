@@ -1,13 +1,84 @@
-"""Features beyond the paper's: the empty-patch zero vector and grid-symmetric augmentation."""
+"""Features: patches, exact vectors, the empty-patch zero vector and grid-symmetric augmentation."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from cprm.learning.features import compute_features, empty_patches, symmetric_features, world_inputs
-from cprm.learning.preset import load_preset
+from cprm.errors import CprmInputError
+from cprm.learning.features import compute_features, empty_patches, stacked_inputs, symmetric_features, world_inputs
+from cprm.learning.preset import FeatureSpec, load_preset
 from cprm.worlds import BoxWorld, generate_world
+
+#: One wall x in [0.45, 0.55] with a gap y in (0.4, 0.6), in the unit square.
+WALL = BoxWorld(np.array([[0.0, 1.0], [0.0, 1.0]]), np.array([[0.45, 0.0], [0.45, 0.6]]), np.array([[0.55, 0.4], [0.55, 1.0]]))
+
+
+
+# -- features -------------------------------------------------------------------------
+def local_spec(**kw: object) -> FeatureSpec:
+    return dataclasses.replace(FeatureSpec(kind="local", dim=2, grid_cells=100, patch=10), **kw)
+
+def test_patch_next_to_a_known_wall() -> None:
+    spec = local_spec()
+    # State in cell (41, 20): the patch spans cells 36..45 in x and 15..24 in y. The wall
+    # covers cell centres x in [0.45, 0.55] (cells 45..54) below y = 0.4, so only the
+    # patch's last column is wall; a patch shifted by one cell either way would differ.
+    f = compute_features(world_inputs(spec, WALL), np.array([[0.415, 0.205]]))
+    patch = f[0, :100].reshape(10, 10)
+    expected = np.zeros((10, 10))
+    expected[9, :] = 1
+    np.testing.assert_array_equal(patch, expected)
+    # In cell (42, 50) (x = 0.425, in the gap's row): cells 45..46 of x are wall for y
+    # outside the gap; the gap rows 40..59 are free.
+    f = compute_features(world_inputs(spec, WALL), np.array([[0.425, 0.385]]))
+    patch = f[0, :100].reshape(10, 10)  # x cells 37..46, y cells 33..42
+    expected = np.zeros((10, 10))
+    expected[8:10, 0:7] = 1  # x cells 45, 46 and y cells 33..39 (centres below 0.4)
+    np.testing.assert_array_equal(patch, expected)
+    # The state's offset inside its cell (42, 38): (0.5, 0.5) of the cell minus 0.5.
+    np.testing.assert_allclose(f[0, 100:], [0.0, 0.0], atol=1e-5)
+
+def test_cells_outside_the_world_are_occupied() -> None:
+    spec = local_spec()
+    f = compute_features(world_inputs(spec, WALL), np.array([[0.001, 0.999]]))
+    patch = f[0, :100].reshape(10, 10)  # state's cell (0, 99) sits at patch index (5, 5)
+    assert patch[:5].all() and patch[:, 6:].all()  # x < 0 and y > 1 are outside
+    assert not patch[5:, :6].any()
+    np.testing.assert_allclose(f[0, 100:], [-0.4, 0.4], atol=1e-4)
+
+def test_exact_features_are_the_world_vector_and_the_state() -> None:
+    world = generate_world("narrow2d", seed=4)
+    spec = FeatureSpec(kind="exact", dim=2, exact_size=6)
+    x = np.array([[0.3, 0.7], [0.9, 0.1]])
+    f = compute_features(world_inputs(spec, world), x)
+    np.testing.assert_allclose(f, np.hstack([np.tile(world.exact, (2, 1)), x]), rtol=1e-6)
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000))
+def test_stacked_worlds_gather_equals_one_world_at_a_time(seed: int) -> None:
+    spec = local_spec()
+    worlds = [generate_world("narrow2d", seed=seed + k) for k in range(3)]
+    rng = np.random.default_rng(seed)
+    stacked = stacked_inputs(spec, np.stack([w.bounds for w in worlds]),
+                             np.stack([w.rasterize(100).blocked.astype(np.uint8) for w in worlds]), None)
+    x = rng.random((30, 2))
+    which = rng.integers(0, 3, size=30)
+    together = compute_features(stacked, x, which)
+    for k, w in enumerate(worlds):
+        np.testing.assert_array_equal(together[which == k], compute_features(world_inputs(spec, w), x[which == k]))
+
+def test_3d_patch_shape_and_wrong_state_width() -> None:
+    spec = FeatureSpec(kind="local", dim=3, grid_cells=36, patch=12)
+    world = generate_world("narrow3d", seed=0)
+    f = compute_features(world_inputs(spec, world), np.full((4, 3), 0.5))
+    assert f.shape == (4, 12**3 + 3) and f.dtype == np.float32
+    with pytest.raises(CprmInputError, match=r"float\[N, 3\]"):
+        compute_features(world_inputs(spec, world), np.full((4, 2), 0.5))
 
 
 class Fixed:

@@ -28,6 +28,9 @@ class FixedModel(CriticalityModel):
         score = np.exp(-np.linalg.norm(states - gap, axis=1) / 0.02)
         return np.log1p(score) if log else score
 
+    def predict_cells(self, world, inputs, cells, centres, timings=None):  # type: ignore[override]
+        return self.predict(world, centres, inputs=inputs, timings=timings, log=True)
+
 
 @pytest.fixture
 def setup() -> tuple:

@@ -263,16 +263,21 @@ def _cell(value: float | None, fmt: str) -> str:
 
 
 def headline_table(results: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
-    """A Markdown table of the headline numbers, one row per method (results order)."""
+    """A Markdown table of the headline numbers, one row per method (results order);
+    coverage and bridging are those at the method's first sweep point reaching 90%
+    success (its last point if none does)."""
     head = ["method", "time to 50% (s)", "time to 75% (s)", "time to 90% (s)",
-            "speedup vs uniform at 90%", "best success rate", "mean normalized cost at max n"]
+            "speedup vs uniform at 90%", "best success rate", "mean normalized cost at max n",
+            "passage coverage at 90%", "bridging at 90%"]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|"]
     for method, points in results["methods"].items():
         times = summary["time_to_success"][method]
         ratio = summary["speedup_vs_uniform"].get(method, {}).get("0.9")
         best_rate = max(p["success_rate"] for p in points)
+        at = _level_point(points)
         row = [method, *(_cell(times[k], ".3g") for k in LEVEL_KEYS), _cell(ratio, ".2f"),
-               f"{100 * best_rate:.1f}%", _cell(points[-1]["mean_normalized_cost"], ".3f")]
+               f"{100 * best_rate:.1f}%", _cell(points[-1]["mean_normalized_cost"], ".3f"),
+               _cell(at["coverage"], ".2f"), _cell(at["bridging"], ".2f")]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 

@@ -8,7 +8,7 @@ orientation) and ends in fully connected layers. The feature vector is one flat 
 either way; the network splits it using the feature spec.
 
 >>> from cprm.learning.preset import load_preset
->>> p = load_preset("narrow3d-local")
+>>> p = load_preset("narrow3d-local-paper")
 >>> net = build_network(p.network, p.features)
 >>> sum(t.numel() for t in net.parameters())
 476961

@@ -1,14 +1,15 @@
 """Experiment presets: features, network, Critical PRM constants, data and training.
 
-One TOML file per paper experiment lives in ``cprm/presets/`` (package data), with the
-numbers of the paper's appendix: Γ = 10 everywhere, λ = 2 in 2D and 10 in 3D, a 10²
-patch of a 100² grid in 2D and a 12³ patch of a 36³ grid in 3D, and the listed
-architectures. A preset is plain data: the checkpoint stores it whole, so a model
-carries everything needed to rebuild its network and features.
+One TOML file per model lives in ``cprm/presets/`` (package data). The ``-paper`` and
+``-exact`` presets hold the numbers of the paper's appendix: Γ = 10 everywhere, λ = 2 in
+2D and 10 in 3D, a 10² patch of a 100² grid in 2D and a 12³ patch of a 36³ grid in 3D,
+and the listed architectures; the plain ``-local`` presets are the compact defaults. A
+preset is plain data: the checkpoint stores it whole, so a model carries everything
+needed to rebuild its network and features.
 
->>> p = load_preset("narrow2d-local")
->>> p.features.kind, p.features.patch, p.network.hidden, p.planner.lam
-('local', 10, [2048, 1024, 512], 2.0)
+>>> p = load_preset("narrow2d-local-paper")
+>>> p.features.kind, p.features.patch, p.network.hidden, p.planner.lam, p.planner.selection
+('local', 10, [2048, 1024, 512], 2.0, 'proportional')
 """
 
 from __future__ import annotations

@@ -1,0 +1,91 @@
+"""Checkpoints and prediction: round trips, refusals, shipped models, bfloat16 against float32."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from cprm.errors import CprmInputError
+from cprm.learning.model import CriticalityModel, load_model, shipped_models
+from cprm.learning.preset import load_preset
+from cprm.worlds import BoxWorld, generate_world
+
+#: One wall x in [0.45, 0.55] with a gap y in (0.4, 0.6), in the unit square.
+WALL = BoxWorld(np.array([[0.0, 1.0], [0.0, 1.0]]), np.array([[0.45, 0.0], [0.45, 0.6]]), np.array([[0.55, 0.4], [0.55, 1.0]]))
+
+
+
+# -- checkpoints ----------------------------------------------------------------------
+def test_checkpoint_round_trip_and_weights_only(tmp_path: Path) -> None:
+    p = load_preset("narrow3d-local")
+    model = CriticalityModel.untrained(p, seed=1)
+    world = generate_world("narrow3d", seed=2)
+    x = np.random.default_rng(0).random((50, 3))
+    full = model.save(tmp_path / "m32.pt", half=False)
+    half = model.save(tmp_path / "m16.pt", half=True)
+    data = torch.load(full, weights_only=True)
+    assert data["format"] == "cprm-model" and data["version"] == 2 and data["preset"]["name"] == "narrow3d-local"
+    assert all(t.dtype == torch.float16 for t in torch.load(half, weights_only=True)["state_dict"].values())
+    np.testing.assert_array_equal(load_model(full).predict(world, x), model.predict(world, x))
+    np.testing.assert_allclose(load_model(half).predict(world, x), model.predict(world, x), rtol=0.05, atol=0.05)
+
+def test_mismatched_checkpoints_and_worlds_are_refused(tmp_path: Path) -> None:
+    model2d = CriticalityModel.untrained(load_preset("narrow2d-local"))
+    with pytest.raises(CprmInputError, match="takes 2D worlds, but the world is 3D"):
+        model2d.predict(generate_world("narrow3d", 0), np.full((3, 3), 0.5))
+    exact = CriticalityModel.untrained(load_preset("narrow2d-exact"))
+    with pytest.raises(CprmInputError, match="exact representation"):
+        exact.predict(WALL, np.full((3, 2), 0.5))
+    four_walls = generate_world("narrow2d", 0, {"max_walls": 4})
+    with pytest.raises(CprmInputError, match="exact input has 6 numbers, but the world's 'exact' vector has 8"):
+        exact.predict(four_walls, np.full((3, 2), 0.5))
+    # A checkpoint whose weights do not fit its preset, a foreign file, a wrong version.
+    ckpt = model2d.checkpoint()
+    ckpt["preset"]["network"]["hidden"] = [16]
+    bad = tmp_path / "bad.pt"
+    torch.save(ckpt, bad)
+    with pytest.raises(CprmInputError, match="weights do not fit"):
+        load_model(bad)
+    torch.save({"hello": 1}, bad)
+    with pytest.raises(CprmInputError, match="not a cprm model checkpoint"):
+        load_model(bad)
+    ckpt = model2d.checkpoint()
+    ckpt["version"] = 99
+    torch.save(ckpt, bad)
+    with pytest.raises(CprmInputError, match="version 99"):
+        load_model(bad)
+    for text in (b"not a zip", b"every word of a text file", b"PK\x03\x04 but a broken zip"):
+        bad.write_bytes(text)
+        with pytest.raises(CprmInputError, match=r"not a PyTorch checkpoint|cannot read the checkpoint") as exc:
+            load_model(bad)
+        assert str(bad) in str(exc.value) and "\n" not in str(exc.value)
+    with pytest.raises(CprmInputError, match="model file not found"):
+        load_model(tmp_path / "missing.pt")
+
+def test_shipped_models_load_and_predict() -> None:
+    names = set(shipped_models())
+    assert {"narrow2d-local", "narrow2d-exact", "narrow3d-local"} <= names
+    for name in names:
+        model = load_model(name)
+        # A shipped model was trained from the shipped preset of its name (retrain after editing one).
+        assert model.preset.to_dict() == load_preset(name).to_dict()
+        world = generate_world(model.preset.family, seed=123)
+        x = np.random.default_rng(0).random((20, model.spec.dim))
+        pred = model.predict(world, x)
+        assert pred.shape == (20,) and np.all(pred >= 0) and np.all(np.isfinite(pred))
+
+@pytest.mark.parametrize("name", ["narrow2d-local", "narrow3d-local"])
+def test_bfloat16_inference_agrees_with_float32(name: str) -> None:
+    model = load_model(name, precision="float32")
+    fast = load_model(name, precision="bfloat16")  # channels-last convolutions for the 3D net
+    assert (model.precision, fast.precision) == ("float32", "bfloat16")
+    world = generate_world(model.preset.family, seed=9)
+    x = np.random.default_rng(1).random((500, model.spec.dim))
+    a, b = np.log1p(model.predict(world, x)), np.log1p(fast.predict(world, x))
+    assert np.corrcoef(a, b)[0, 1] > 0.999
+    assert np.abs(a - b).max() < 0.5
+    with pytest.raises(CprmInputError, match="precision must be"):
+        model.set_precision("float8")
