@@ -10,7 +10,8 @@ success is read off. The settings that reach 90% soonest go into the preset's
    at the best ``sigma`` (world units: the families live in the unit square and cube;
    the default is 0.1 of the space's extent, far wider than the passages).
 2. The query connection of uniform PRM and Hybrid PRM: ``radius`` or ``global``.
-3. Critical PRM's selection (``proportional``, the paper's draw, or ``refine``) and λ.
+3. Critical PRM's selection (``proportional``, the paper's draw from Γ·n candidates, or
+   ``field``, with its stride in 3D) and λ, for the compact model.
 
 Run: .venv/bin/python benchmarks/bench_baselines.py --preset narrow2d [--problems 30]
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -82,12 +84,20 @@ def main() -> None:
                    [[r["method"], r["config"]["query_connection"], cell(r["time_to_90_s"]), f"{r['best_success']:.0%}"]
                     for r in rows]))
     if "critical" in parts and "critical" in preset.models:
-        rows = [time_to_90(preset, "critical", {"selection": s, "lam": lam}, args.problems, [20, 30, 50, 100, 200, 500, 1000])
-                for s in ("proportional", "refine") for lam in (2.0, 3.0, 5.0)]
+        sweep = [10, 15, 20, 30, 50, 100, 200, 500, 1000, 2000]
+        dim = 3 if preset.family == "narrow3d" else 2
+        settings: list[dict[str, Any]] = [{"selection": "proportional", "lam": lam} for lam in (2.0, 5.0, 10.0)]
+        settings += [{"selection": "field", "lam": lam, "field": {"stride": s, "separation": 0.03 if dim == 2 else 0.05}}
+                     for lam in (2.0, 3.0, 5.0) for s in ((1,) if dim == 2 else (1, 2))]
+        rows = []
+        for cfg in settings:
+            feasible = [n for n in sweep if n > cfg["lam"] * math.log(n) + 1]
+            rows.append(time_to_90(preset, "critical", cfg, args.problems, feasible))
         out["rows"]["critical"] = rows
-        emit(table("3. Critical PRM: selection and λ", ["selection", "λ", "time to 90% (s)", "best success"],
-                   [[r["config"]["selection"], r["config"]["lam"], cell(r["time_to_90_s"]), f"{r['best_success']:.0%}"]
-                    for r in rows]))
+        emit(table("3. Critical PRM (the compact model): selection, field stride and λ",
+                   ["selection", "stride", "λ", "time to 90% (s)", "best success"],
+                   [[r["config"]["selection"], r["config"].get("field", {}).get("stride", "-"), r["config"]["lam"],
+                     cell(r["time_to_90_s"]), f"{r['best_success']:.0%}"] for r in rows]))
     out["provenance"] = provenance()
     path = Path(args.out or Path(__file__).parent / "results" / f"baselines-{preset.name}.json")
     path.write_text(json.dumps(out, indent=1) + "\n")

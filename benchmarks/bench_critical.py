@@ -6,9 +6,9 @@
 2. The global links at n = 1000: k·n motions from the critical states to all states,
    checked exactly (target <= 5 ms), beside the same motions through the fixed-step
    conservative sweep.
-3. A whole Critical PRM build at n = 20 (world preparation, selection, sampling,
-   connection; target <= 2 ms) and at n = 1000 against a uniform PRM build at n = 1000
-   in the same run (target <= 2x).
+3. A whole Critical PRM build at n = 20 in 2D (world preparation, selection, sampling,
+   connection; target <= 2 ms; n = 50 in 3D, where λ = 10 needs n > 10·ln n) and at
+   n = 1000 against a uniform PRM build at n = 1000 in the same run (target <= 2x).
 
 Each figure is the median of repeated runs on held-out worlds (benchmark seed 0).
 Run: .venv/bin/python benchmarks/bench_critical.py [--quick]
@@ -80,7 +80,7 @@ def global_links(repeats: int) -> list[list[str]]:
 
 def builds(repeats: int, problems: int) -> list[list[str]]:
     rows = []
-    for family, name in (("narrow2d", "narrow2d-local"), ("narrow3d", "narrow3d-local")):
+    for family, name, small_n in (("narrow2d", "narrow2d-local", 20), ("narrow3d", "narrow3d-local", 50)):
         model = load_model(name)
         probs = held_out_problems(family, problems, 0, {}, set())
 
@@ -97,10 +97,10 @@ def builds(repeats: int, problems: int) -> list[list[str]]:
                     times.append(time.perf_counter() - t0)
             return 1e3 * statistics.median(times)
 
-        build("critical", 20)  # warm-up (numba, lazy imports)
-        small = build("critical", 20)
+        build("critical", small_n)  # warm-up (numba, lazy imports)
+        small = build("critical", small_n)
         crit, uni = build("critical", 1000), build("uniform", 1000)
-        rows.append([family, f"{small:.2f}", ok(small <= 2.0) if family == "narrow2d" else "-", f"{crit:.2f}",
+        rows.append([family, small_n, f"{small:.2f}", ok(small <= 2.0) if family == "narrow2d" else "-", f"{crit:.2f}",
                      f"{uni:.2f}", f"{crit / uni:.2f}", ok(crit / uni <= 2.0)])
     return rows
 
@@ -120,7 +120,7 @@ def main() -> None:
                ["family", "sweep", "motions", "ms", "target"], global_links(repeats)))
     emit()
     emit(table(f"3. Builds (median over {3 if args.quick else 10} held-out worlds x {max(repeats // 5, 1)} seeds)",
-               ["family", "critical n=20 ms", "target <= 2", "critical n=1000 ms", "uniform n=1000 ms", "ratio",
+               ["family", "small n", "critical build ms", "target <= 2", "critical n=1000 ms", "uniform n=1000 ms", "ratio",
                 "target <= 2"], builds(max(repeats // 5, 1), 3 if args.quick else 10)))
     emit(f"load average at the end {loadavg()}")
 

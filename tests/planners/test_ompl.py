@@ -357,3 +357,18 @@ def test_ompl_rejects_bad_query() -> None:
     planner = OMPLPlanner(CollisionChecker.point_robot(world), OMPLConfig(time_limit=0.1))
     with pytest.raises(CprmInputError, match="start"):
         planner.plan([2.0, 0.5], world.queries[0].goal)
+
+
+@needs_ompl
+def test_ompl_checks_motions_with_the_exact_segment_test_among_boxes() -> None:
+    """Where cprm's sweep is exact, OMPL's motion validator is cprm's exact segment test:
+    every motion OMPL checks is counted by the checker, and the paths it returns are
+    free along their whole length (the conftest guard validates them densely)."""
+    world = generate_world("narrow2d", 3, {"gap": 0.05})
+    checker = CollisionChecker.point_robot(world)
+    assert checker.sweep == "exact"
+    r = OMPLPlanner(checker, OMPLConfig("prm", time_limit=5.0, seed=1)).plan(world.queries[0].start, world.queries[0].goal)
+    assert r.success
+    assert r.collision_stats["motions_checked"] == checker.stats.motions_checked > 0
+    assert checker.stats.segment_tests == checker.stats.motions_checked  # one exact test per motion, no discretization
+    assert checker.stats.motion_states_checked == 0

@@ -23,6 +23,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -119,13 +120,23 @@ def _separated(states: FloatArray, order: NDArray[np.intp], radius: float, limit
 def cell_centres(checker: CollisionChecker, cells: int,
                   stride: int) -> tuple[FloatArray, tuple[NDArray[np.intp], ...], tuple[int, ...]]:
     """Every ``stride``-th cell of a ``cells``-per-axis grid over the workspace: their
-    centres, their per-axis indices, and the shape of the strided grid."""
-    lo, hi = checker.space.bounds[:, 0], checker.space.bounds[:, 1]
+    centres, their per-axis indices, and the shape of the strided grid (computed once
+    per workspace and grid; the arrays are read-only)."""
+    return _cell_centres(tuple(map(float, checker.space.bounds.ravel())), cells, stride)
+
+
+@functools.lru_cache(maxsize=32)
+def _cell_centres(bounds: tuple[float, ...], cells: int,
+                  stride: int) -> tuple[FloatArray, tuple[NDArray[np.intp], ...], tuple[int, ...]]:
+    b = np.asarray(bounds).reshape(-1, 2)
+    lo, hi = b[:, 0], b[:, 1]
     index = np.arange(stride // 2, cells, stride)
     ij = np.meshgrid(*[index] * len(lo), indexing="ij")
     shape = ij[0].shape
     flat = tuple(a.ravel() for a in ij)
     centres = np.column_stack([lo[k] + (hi[k] - lo[k]) * (flat[k] + 0.5) / cells for k in range(len(lo))])
+    for a in (centres, *flat):
+        a.flags.writeable = False
     return centres, flat, shape
 
 
