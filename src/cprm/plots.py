@@ -184,7 +184,7 @@ def plot_roadmap_panels(path_png: str | os.PathLike, world: World, space: StateS
     Each panel dict holds ``title``, ``nodes``, ``edges`` (int[E, 2]), ``path``, ``start``,
     ``goal`` and optionally ``highlight`` (node indices drawn large, e.g. critical states).
     """
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 6.8), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 7.6), squeeze=False, layout="constrained")
     for ax, p in zip(axes[0], panels):
         draw_world(ax, world)
         note = draw_roadmap(ax, space, p["nodes"], np.asarray(p["edges"], dtype=np.intp).reshape(-1, 2))
@@ -192,7 +192,7 @@ def plot_roadmap_panels(path_png: str | os.PathLike, world: World, space: StateS
         draw_path(ax, space, np.asarray(p["path"]), np.asarray(p["start"]), np.asarray(p["goal"]))
         ax.set_title(p["title"] + ("\n" + note.strip() if note else ""), fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
-    fig.suptitle(title + (" (x-y projection)" if world.dim == 3 else ""), fontsize=11)
+    fig.suptitle(title + (" (x-y projection)" if world.dim == 3 else ""), fontsize=10)
     fig.savefig(path_png, dpi=110)
     plt.close(fig)
 

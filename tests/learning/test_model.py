@@ -30,7 +30,9 @@ def test_checkpoint_round_trip_and_weights_only(tmp_path: Path) -> None:
     assert data["format"] == "cprm-model" and data["version"] == 2 and data["preset"]["name"] == "narrow3d-local"
     assert all(t.dtype == torch.float16 for t in torch.load(half, weights_only=True)["state_dict"].values())
     np.testing.assert_array_equal(load_model(full).predict(world, x), model.predict(world, x))
-    np.testing.assert_allclose(load_model(half).predict(world, x), model.predict(world, x), rtol=0.05, atol=0.05)
+    # float16 weights round each weight by at most 2^-11 relatively; over this untrained
+    # net's outputs (log1p values of about 0.2) that moves the answer by ~4e-5.
+    np.testing.assert_allclose(load_model(half).predict(world, x, log=True), model.predict(world, x, log=True), atol=2e-4)
 
 def test_mismatched_checkpoints_and_worlds_are_refused(tmp_path: Path) -> None:
     model2d = CriticalityModel.untrained(load_preset("narrow2d-local"))
@@ -77,15 +79,17 @@ def test_shipped_models_load_and_predict() -> None:
         pred = model.predict(world, x)
         assert pred.shape == (20,) and np.all(pred >= 0) and np.all(np.isfinite(pred))
 
-@pytest.mark.parametrize("name", ["narrow2d-local", "narrow3d-local"])
+@pytest.mark.parametrize("name", ["narrow2d-local", "narrow2d-local-paper", "narrow3d-local", "narrow3d-local-paper"])
 def test_bfloat16_inference_agrees_with_float32(name: str) -> None:
     model = load_model(name, precision="float32")
-    fast = load_model(name, precision="bfloat16")  # channels-last convolutions for the 3D net
-    assert (model.precision, fast.precision) == ("float32", "bfloat16")
+    fast = load_model(name, precision="bfloat16")  # channels-last convolutions for the 3D conv net
+    assert (model.precision, fast.precision) == ("float32", "bfloat16") and fast.runtime == "torch"
     world = generate_world(model.preset.family, seed=9)
     x = np.random.default_rng(1).random((500, model.spec.dim))
-    a, b = np.log1p(model.predict(world, x)), np.log1p(fast.predict(world, x))
-    assert np.corrcoef(a, b)[0, 1] > 0.999
-    assert np.abs(a - b).max() < 0.5
+    a, b = model.predict(world, x, log=True), fast.predict(world, x, log=True)
+    assert np.corrcoef(a, b)[0, 1] > 0.9999
+    # bfloat16 keeps 8 bits of mantissa (0.4% per value); outputs span 0-13 in log1p units
+    # and differed by at most 0.12 when measured: 0.25 leaves room for other CPUs' kernels.
+    assert np.abs(a - b).max() < 0.25
     with pytest.raises(CprmInputError, match="precision must be"):
         model.set_precision("float8")

@@ -153,7 +153,8 @@ def test_coverage_known_answers() -> None:
     assert SLOT.width == pytest.approx(0.02)
     assert coverage(WALL, np.array([[0.44, 0.41]])) == 1.0  # at the mouth
     assert coverage(WALL, np.array([[0.5, 0.41]])) == 1.0  # inside
-    assert coverage(WALL, np.array([[0.42, 0.41]])) == 0.0  # 0.03 out: more than a width away
+    assert coverage(WALL, np.array([[0.42, 0.41]])) == 1.0  # 0.03 out: within half the depth (0.1 / 2)
+    assert coverage(WALL, np.array([[0.39, 0.41]])) == 0.0  # 0.06 out: beyond
     assert coverage(WALL, np.zeros((0, 2))) == 0.0
     assert coverage(EMPTY, np.array([[0.5, 0.5]])) is None
 

@@ -4,7 +4,7 @@ Both measures need a world that records its passages (the narrow-passage familie
 and are ``None`` otherwise.
 
 * **coverage**: the fraction of passages with a critical state in the passage or at its
-  mouth, that is, within one passage width of the slot.
+  mouth, that is, within half the passage's depth (or its width, if larger) of the slot.
 * **bridging**: the fraction of passages that some roadmap edge crosses: the edge
   passes the passage's mid-plane inside the slot. A roadmap path through a passage
   needs such an edge, so an unbridged passage is one the roadmap cannot use.
@@ -26,14 +26,14 @@ def _passages(world: World) -> list[Passage]:
 
 def coverage(world: World, critical: NDArray[np.float64]) -> float | None:
     """Fraction of passages with a critical state (positions ``critical[:, :d]``) within
-    a passage width of the slot."""
+    ``max(width, depth / 2)`` of the slot."""
     passages = _passages(world)
     if not passages:
         return None
     pos = np.asarray(critical, dtype=np.float64)[:, : world.dim]
     if len(pos) == 0:
         return 0.0
-    return float(np.mean([bool((p.distance(pos) <= p.width).any()) for p in passages]))
+    return float(np.mean([bool((p.distance(pos) <= max(p.width, p.depth / 2)).any()) for p in passages]))
 
 
 def crossing_edges(passage: Passage, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:

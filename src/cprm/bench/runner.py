@@ -50,7 +50,6 @@ from cprm.io import atomic_write_text, make_output_dir, write_json
 from cprm.learning.features import check_world
 from cprm.learning.model import CriticalityModel, load_model
 from cprm.planners.base import PRMConfig
-from cprm.planners.critical import critical_count
 from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, ROADMAP_METHODS, config_class, make
 from cprm.provenance import load_average, provenance
 from cprm.validation import validate_path
@@ -222,8 +221,11 @@ def run_benchmark(
         files.append(write_ompl_log(out_dir / "ompl.log", f"cprm_{preset.name}", log_planners, limit, seed=seed,
                                     setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
     files += plot_benchmark(results, out_dir)
-    if shown and choice:
-        files.append(example_figure(probs[0], shown, models.get(shown), choice, preset.configs, out_dir))
+    if shown and choice:  # timed under the runs' conditions: one thread
+        torch.set_num_threads(1)
+        with threadpool_limits(limits=1):
+            files.append(example_figure(probs[0], shown, models.get(shown), choice, preset.configs, out_dir))
+        torch.set_num_threads(torch_threads)
     table = headline_table(results, summary)
     atomic_write_text(out_dir / "headline.md", table + "\n")
     files.append(out_dir / "headline.md")
@@ -249,12 +251,12 @@ def _check_problems(probs: list[Problem], models: dict[str, CriticalityModel], s
             raise CprmInputError(f"{p.label}: {exc}") from None
         checkers.append(checker)
     for m, values in sweeps.items():
-        if m in models:
-            for n in values:
-                critical_count(n, models[m].preset.planner.lam)
+        overrides = preset.configs.get(m, {})
+        for n in values:  # every budget with the method's own constants (λ: n > λ·log n)
+            make(m, checkers[0], method_config(m, n, 0, overrides), models.get(m))
         for p, checker in zip(probs, checkers):
-            try:  # every method's config, and the oracle's need of passages and budget
-                make(m, checker, method_config(m, values[0], 0, preset.configs.get(m, {})), models.get(m))
+            try:  # every world fits the smallest budget (the oracle needs passages and n above its states)
+                make(m, checker, method_config(m, min(values), 0, overrides), models.get(m))
             except CprmInputError as exc:
                 raise CprmInputError(f"{p.label}: {exc}") from None
     return checkers

@@ -51,6 +51,11 @@ class Passage:
         return float(across.min())
 
     @property
+    def depth(self) -> float:
+        """The slot's length along the passage axis (the wall's thickness)."""
+        return float(self.hi[self.axis] - self.lo[self.axis])
+
+    @property
     def centre(self) -> FloatArray:
         return (self.lo + self.hi) / 2
 

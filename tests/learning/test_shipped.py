@@ -1,0 +1,50 @@
+"""The shipped models rank held-out states well: a small held-out set is labelled here,
+and each model's precision@k must clearly beat the nearest-obstacle baseline and a
+random ranking, above a floor that an untrained network does not reach."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cprm.labels.job import LabelJob
+from cprm.labels.run import run_label_job
+from cprm.learning.evaluation import evaluate, held_out_worlds
+from cprm.learning.model import CriticalityModel, load_model
+
+#: Worlds of each training distribution, from a seed stream training never used (seed 7).
+FAMILIES = {
+    "narrow2d": {"gap": 0.008, "gap_max": 0.03, "thickness": 0.03, "thickness_max": 0.07},
+    "narrow3d": {"gap": 0.025, "gap_max": 0.06, "thickness": 0.03, "thickness_max": 0.07},
+}
+#: precision@k a model must exceed on these worlds. The shipped models score about 0.5
+#: (2D) and 0.2-0.4 (3D) on the 100-world held-out sets of `cprm train-default`; the
+#: baselines score below 0.05 and an untrained network (checked below) near 0.
+FLOOR = {"narrow2d-local": 0.3, "narrow2d-local-paper": 0.3, "narrow2d-exact": 0.2,
+         "narrow3d-local": 0.15, "narrow3d-local-paper": 0.15, "narrow3d-exact": 0.08}
+
+
+@pytest.fixture(scope="module")
+def held_out(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    out = {}
+    for family, params in FAMILIES.items():
+        folder = tmp_path_factory.mktemp(family) / "data"
+        job = LabelJob(family=family, params=params, worlds=12 if family == "narrow2d" else 10, n=1000, seed=7,
+                       shard_size=12)
+        run_label_job(job, folder, workers=2, progress=False)
+        out[family] = folder
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(FLOOR))
+def test_shipped_model_beats_the_baselines(name: str, held_out: dict[str, Path]) -> None:
+    model = load_model(name)
+    worlds = held_out_worlds(held_out[model.preset.family])
+    ours, nearest, rand = evaluate(model, worlds)
+    assert ours.precision_at_k > FLOOR[name]
+    assert ours.precision_at_k > 3 * max(nearest.precision_at_k, rand.precision_at_k, 0.02)
+    assert ours.auc > rand.auc + 0.2
+    # The floor separates: the same architecture untrained fails it.
+    untrained = evaluate(CriticalityModel.untrained(model.preset, seed=3), worlds)[0]
+    assert untrained.precision_at_k < FLOOR[name]
