@@ -10,7 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cprm.errors import CprmInputError
-from cprm.learning.features import compute_features, empty_patches, stacked_inputs, symmetric_features, world_inputs
+from cprm.learning import features
+from cprm.learning.features import (
+    compute_features,
+    distinct_cell_patches,
+    empty_patches,
+    stacked_inputs,
+    symmetric_features,
+    world_inputs,
+)
 from cprm.learning.preset import FeatureSpec, load_preset
 from cprm.worlds import BoxWorld, generate_world
 
@@ -133,3 +141,27 @@ def test_an_empty_patch_is_the_zero_vector() -> None:
     feats = compute_features(inputs, np.vstack([far, near]))
     assert not feats[:2].any()  # offset zeroed too: one answer for all of them
     assert feats[2:, : spec.patch_size].any(axis=1).all() and feats[2:, spec.patch_size:].any()
+
+
+@pytest.mark.parametrize("family, cells, patch", [("narrow2d", 100, 10), ("narrow3d", 36, 8), ("narrow2d", 20, 5)])
+@pytest.mark.parametrize("hash_collides", [False, True])
+def test_distinct_cell_patches_are_the_patches_cut_one_by_one(family: str, cells: int, patch: int, hash_collides: bool,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every cell's patch, from the distinct ones, equals its features cut directly; the
+    distinct ones are distinct; a first hash that lumps every window together (forced
+    here) is caught by the second, and the patches are then compared themselves."""
+    if hash_collides:
+        real = features._window_hashes
+        monkeypatch.setattr(features, "_window_hashes",
+                            lambda grid, p, salt: real(grid, p, salt) * np.uint64(salt))
+    world = generate_world(family, seed=5)
+    dim = world.dim
+    spec = FeatureSpec(kind="local", dim=dim, grid_cells=cells, patch=patch)
+    inputs = world_inputs(spec, world)
+    index = np.stack(np.meshgrid(*[np.arange(cells)] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
+    centres = world.bounds[:, 0] + (index + 0.5) * (world.bounds[:, 1] - world.bounds[:, 0]) / cells
+    patches, inverse, busy = distinct_cell_patches(inputs, tuple(index.T))
+    np.testing.assert_array_equal(busy, ~empty_patches(inputs, centres))
+    direct = compute_features(inputs, centres[busy])[:, : spec.patch_size]
+    np.testing.assert_array_equal(patches[inverse], direct)
+    assert len(np.unique(patches, axis=0)) == len(patches) == len(np.unique(direct, axis=0)) < len(direct)

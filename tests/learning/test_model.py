@@ -93,3 +93,16 @@ def test_bfloat16_inference_agrees_with_float32(name: str) -> None:
     assert np.abs(a - b).max() < 0.25
     with pytest.raises(CprmInputError, match="precision must be"):
         model.set_precision("float8")
+
+
+@pytest.mark.parametrize("name", ["narrow2d-local", "narrow3d-local"])
+def test_prediction_at_cell_centres_equals_prediction_of_the_states(name: str) -> None:
+    """predict_cells (once per distinct patch) answers what predict answers state by state."""
+    model = load_model(name)
+    world = generate_world(model.preset.family, seed=11)
+    cells, dim = model.spec.grid_cells, world.dim
+    index = np.stack(np.meshgrid(*[np.arange(0, cells, 2)] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
+    centres = world.bounds[:, 0] + (index + 0.5) * (world.bounds[:, 1] - world.bounds[:, 0]) / cells
+    inputs = model.condition(world)
+    np.testing.assert_allclose(model.predict_cells(world, inputs, tuple(index.T), centres),
+                               model.predict(world, centres, inputs=inputs, log=True), rtol=1e-5, atol=1e-6)

@@ -379,6 +379,7 @@ def test_rasterize_matches_point_test_at_centres(seed: int, cells: int) -> None:
     for lo, hi in zip(w.mins, w.maxs):
         inside |= np.all((centres >= lo) & (centres <= hi), axis=1)
     np.testing.assert_array_equal(g.blocked.ravel(), inside)
+    np.testing.assert_array_equal(w.occupancy(cells), g.blocked)
     np.testing.assert_allclose(g.bounds, w.bounds, rtol=0, atol=1e-12)
 
 

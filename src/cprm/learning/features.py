@@ -27,6 +27,7 @@ in 3D, where it allocates 138 MB for 10⁴ states.)
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,7 +66,7 @@ def coarse_grid(world: World, cells: int) -> NDArray[np.bool_]:
     worlds test each cell centre. Cells are square only in a cubic world.
     """
     if isinstance(world, BoxWorld):
-        return world.rasterize(cells).blocked
+        return world.occupancy(cells)
     b = world.bounds
     axes = [b[k, 0] + (b[k, 1] - b[k, 0]) * (np.arange(cells) + 0.5) / cells for k in range(world.dim)]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, world.dim)
@@ -181,45 +182,68 @@ def empty_patches(inputs: WorldInputs, states: NDArray[np.float64],
     return inputs.counts[(w, *corner.T)] == 0
 
 
-def cell_patches(inputs: WorldInputs, cells: tuple[NDArray[np.intp], ...]) -> tuple[NDArray[np.uint8], NDArray[np.bool_]]:
-    """The patches cut at the grid cells ``cells`` (per-axis index arrays, first world):
-    those of the non-empty patches, flattened, and which cells they are."""
+
+
+@functools.lru_cache(maxsize=32)
+def _hash_powers(length: int, salt: int, axis: int) -> tuple[NDArray[np.uint64], NDArray[np.uint64]]:
+    """Powers B^k and B^-k (mod 2^64, k = 0..length) of a fixed random odd base B."""
+    base = int(np.random.default_rng([0x5EED, salt, axis]).integers(0, 2**63)) * 2 + 1
+    inv = pow(base, -1, 1 << 64)
+    up = [pow(base, k, 1 << 64) for k in range(length + 1)]
+    down = [pow(inv, k, 1 << 64) for k in range(length + 1)]
+    return np.array(up, dtype=np.uint64), np.array(down, dtype=np.uint64)
+
+
+def _window_hashes(grid: NDArray[np.uint8], patch: int, salt: int) -> NDArray[np.uint64]:
+    """A 64-bit hash of every ``patch``-wide window of ``grid``, indexed by the window's
+    first cell: along each axis in turn, a polynomial rolling hash in a random odd base
+    (wrapping uint64 arithmetic, where odd numbers are invertible), from one prefix sum
+    per axis: window(y) = (S[y + patch] - S[y]) · B^-y with S[k] = sum_{j<k} h[j] B^j.
+    ``salt`` picks the bases."""
+    h = grid.astype(np.uint64)
+    for axis in range(grid.ndim):
+        length = h.shape[axis]
+        up, down = _hash_powers(length, salt, axis)
+        shape = [1] * h.ndim
+        shape[axis] = length
+        prefix = np.zeros(h.shape[:axis] + (length + 1,) + h.shape[axis + 1 :], dtype=np.uint64)
+        inner = [slice(None)] * h.ndim
+        inner[axis] = slice(1, None)
+        np.cumsum(h * up[:length].reshape(shape), axis=axis, out=prefix[tuple(inner)])
+        n = length - patch + 1
+        hi, lo = list(inner), list(inner)
+        hi[axis], lo[axis] = slice(patch, patch + n), slice(0, n)
+        shape[axis] = n
+        h = (prefix[tuple(hi)] - prefix[tuple(lo)]) * down[:n].reshape(shape)
+    return h
+
+
+def distinct_cell_patches(inputs: WorldInputs, cells: tuple[NDArray[np.intp], ...]
+                          ) -> tuple[NDArray[np.uint8], NDArray[np.intp], NDArray[np.bool_]]:
+    """The patches cut at the grid cells ``cells`` (per-axis index arrays, first world),
+    once per distinct patch: ``patches`` (the distinct non-empty ones, flattened),
+    ``inverse`` (each non-empty cell's row in ``patches``) and ``busy`` (which cells are
+    non-empty).
+
+    Patches are told apart by a hash of their window (:func:`_window_hashes`) and checked
+    by a second, independent one; should the two ever disagree, the patches themselves
+    are compared. Only the distinct patches are copied out.
+    """
     spec = inputs.spec
     assert inputs.padded is not None and inputs.counts is not None
+    grid = inputs.padded[0]
     at = tuple(c - spec.patch // 2 + spec.patch for c in cells)
     busy = inputs.counts[0][at] > 0
-    # One world's view, without the world axis: indexing it is twice as fast.
-    windows = sliding_window_view(inputs.padded[0], (spec.patch,) * spec.dim)
     picked = tuple(a[busy] for a in at)
-    return windows[picked].reshape(len(picked[0]), -1), busy
-
-
-def unique_rows(rows: NDArray[np.uint8]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Distinct binary rows: ``first`` (an index of each) and ``inverse`` (each row's
-    distinct one), so ``rows[first][inverse] == rows``. Rows are packed to bits and
-    hashed to one 64-bit key each; the result is checked exactly, and a hash collision
-    (never seen) falls back to an exact sort."""
-    if len(rows) == 0:
-        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    packed = np.packbits(rows, axis=1)
-    width = -(-packed.shape[1] // 8) * 8
-    words = np.zeros((len(rows), width), dtype=np.uint8)
-    words[:, : packed.shape[1]] = packed
-    w64 = words.view(np.uint64)
-    key = w64[:, 0].copy()
-    with np.errstate(over="ignore"):
-        for j in range(1, w64.shape[1]):
-            key = key * np.uint64(0x9E3779B97F4A7C15) + w64[:, j]
-    order = np.argsort(key, kind="stable")
-    sorted_key = key[order]
-    new = np.ones(len(key), dtype=bool)
-    new[1:] = sorted_key[1:] != sorted_key[:-1]
-    inverse = np.empty(len(key), dtype=np.intp)
-    inverse[order] = np.cumsum(new) - 1
-    first = order[new]
-    if not np.array_equal(w64[first][inverse], w64):
-        _, first, inverse = np.unique(w64, axis=0, return_index=True, return_inverse=True)
-    return first.astype(np.intp), inverse.reshape(-1).astype(np.intp)
+    windows = sliding_window_view(grid, (spec.patch,) * spec.dim)
+    key = _window_hashes(grid, spec.patch, 0)[picked]
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    check = _window_hashes(grid, spec.patch, 1)[picked]
+    if not np.array_equal(check[first][inverse], check):
+        rows = windows[picked].reshape(len(key), -1)
+        _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    patches = windows[tuple(a[first] for a in picked)].reshape(len(first), -1)
+    return patches, inverse.reshape(-1).astype(np.intp), busy
 
 
 def compute_features(

@@ -24,7 +24,7 @@ import torch
 from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
-from cprm.learning.features import WorldInputs, cell_patches, compute_features, empty_patches, unique_rows, world_inputs
+from cprm.learning.features import WorldInputs, compute_features, distinct_cell_patches, empty_patches, world_inputs
 from cprm.learning.networks import ConvNet, MLPNet, build_network
 from cprm.learning.preset import Preset
 from cprm.worlds.base import World
@@ -193,10 +193,9 @@ class CriticalityModel:
         if self.spec.kind != "local" or self.spec.orientation != "none":
             return self.predict(world, centres, inputs=inputs, timings=timings, log=True)
         t0 = time.perf_counter()
-        patches, busy = cell_patches(inputs, cells)
-        first, inverse = unique_rows(patches)
-        feats = np.zeros((len(first), self.spec.size), dtype=np.float32)
-        feats[:, : self.spec.patch_size] = patches[first]
+        patches, inverse, busy = distinct_cell_patches(inputs, cells)
+        feats = np.zeros((len(patches), self.spec.size), dtype=np.float32)
+        feats[:, : self.spec.patch_size] = patches
         t1 = time.perf_counter()
         raw = np.full(len(busy), self.empty_value)
         raw[busy] = self.predict_log(feats)[inverse]

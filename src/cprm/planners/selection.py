@@ -49,8 +49,10 @@ DEFAULT_FIELD_CELLS = {2: 100, 3: 36}
 def draw_proportional(weights: NDArray[np.float64], k: int, rng: np.random.Generator) -> NDArray[np.intp]:
     """k distinct indices drawn with probability proportional to ``weights`` (>= 0).
 
-    Sequential sampling without replacement (numpy's ``choice``). States predicted at
-    exactly 0 keep a vanishing weight so that k draws always exist.
+    Sequential sampling without replacement, drawn at once by Efraimidis and Spirakis'
+    keys (the k smallest of E_i / w_i, E_i exponential: the same distribution as k
+    successive proportional draws, without numpy ``choice``'s per-call cost). States
+    predicted at exactly 0 keep a vanishing weight so that k draws always exist.
     """
     w = np.asarray(weights, dtype=np.float64)
     if k > len(w):
@@ -59,7 +61,8 @@ def draw_proportional(weights: NDArray[np.float64], k: int, rng: np.random.Gener
         return np.zeros(0, dtype=np.intp)
     floor = 1e-12 * max(float(w.max(initial=0.0)), 1.0)
     p = np.maximum(w, 0.0) + floor
-    return np.sort(rng.choice(len(w), size=k, replace=False, p=p / p.sum()))
+    keys = rng.standard_exponential(len(p)) / p
+    return np.sort(np.argpartition(keys, k - 1)[:k]) if k < len(p) else np.arange(len(p))
 
 
 @dataclass

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
 from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
@@ -252,6 +253,15 @@ class BoxWorld(World):
         ``cells_per_axis`` may be one number or one per axis; cells are square only when
         the bounds are, so pass per-axis counts proportional to the extents otherwise.
         """
+        occupied, res = self._occupancy(cells_per_axis)
+        return GridWorld(np.where(occupied, 100, 0), res, self.bounds[:, 0])
+
+    def occupancy(self, cells_per_axis: int | tuple[int, ...]) -> NDArray[np.bool_]:
+        """The blocked cells of :meth:`rasterize`, without building a grid world (the
+        conditioning grid of every Critical PRM build needs only these)."""
+        return self._occupancy(cells_per_axis)[0]
+
+    def _occupancy(self, cells_per_axis: int | tuple[int, ...]) -> tuple[NDArray[np.bool_], float]:
         shape = (cells_per_axis,) * self.dim if isinstance(cells_per_axis, int) else tuple(cells_per_axis)
         if len(shape) != self.dim or min(shape) < 1:
             raise CprmInputError(f"rasterize needs {self.dim} positive cell counts, got {shape}")
@@ -259,15 +269,14 @@ class BoxWorld(World):
         res = ext / np.array(shape)
         if not np.allclose(res, res[0], rtol=1e-9):
             raise CprmInputError(f"cells must be square: extents {ext.tolist()} over {shape} give sizes {res.tolist()}")
+        # The cells whose centre lies in [min, max] of a box, per axis, for all boxes at once.
         axes = [self.bounds[k, 0] + res[k] * (np.arange(shape[k]) + 0.5) for k in range(self.dim)]
+        first = np.stack([np.searchsorted(axes[k], self.mins[:, k], "left") for k in range(self.dim)], axis=1)
+        stop = np.stack([np.searchsorted(axes[k], self.maxs[:, k], "right") for k in range(self.dim)], axis=1)
         occupied = np.zeros(shape, dtype=bool)
-        for blo, bhi in zip(self.mins, self.maxs):
-            sl = tuple(
-                slice(int(np.searchsorted(axes[k], blo[k], "left")), int(np.searchsorted(axes[k], bhi[k], "right")))
-                for k in range(self.dim)
-            )
-            occupied[sl] = True
-        return GridWorld(np.where(occupied, 100, 0), float(res[0]), self.bounds[:, 0])
+        for a, b in zip(first.tolist(), stop.tolist()):
+            occupied[tuple(slice(i, j) for i, j in zip(a, b))] = True
+        return occupied, float(res[0])
 
     def __repr__(self) -> str:
         return f"BoxWorld(family={self.family!r}, seed={self.seed}, boxes={self.n_boxes}, bounds={self.bounds.tolist()})"
