@@ -26,6 +26,7 @@ import torch
 import harness  # noqa: F401  (one BLAS thread; import before numpy)
 from cprm.bench.problems import held_out_problems
 from cprm.collision import CollisionChecker, CollisionConfig
+from cprm.learning.features import distinct_cell_patches
 from cprm.learning.model import load_model
 from cprm.planners import CriticalConfig, PRMConfig, make
 from cprm.planners.selection import cell_centres
@@ -58,9 +59,10 @@ def prediction(repeats: int) -> list[list[str]]:
         free = checker.check_states(centres)
         cells = tuple(a[free] for a in index)
         field_ms = median_ms(lambda: model.predict_cells(world, inputs, cells, centres[free]), repeats)
+        patches, inverse, _ = distinct_cell_patches(inputs, cells)
         us = 1e3 * ms / len(x)
         rows.append([name, f"{model.parameters:,}", model.runtime, f"{ms:.2f}", f"{us:.3f}", ok(us <= target_us),
-                     f"{int(free.sum()):,}", f"{field_ms:.2f}"])
+                     f"{int(free.sum()):,}", f"{len(inverse):,}", f"{len(patches):,}", f"{field_ms:.2f}"])
     return rows
 
 
@@ -114,7 +116,7 @@ def main() -> None:
     emit(f"cprm Critical PRM costs: torch {torch.__version__}, 1 thread; load average {loadavg()}")
     emit(table(f"1. Prediction, features included (median of {repeats})",
                ["model", "weights", "runtime", "10^4 states ms", "µs per state", "target", "field cells",
-                "field call ms"], prediction(repeats)))
+                "non-empty", "distinct", "field call ms"], prediction(repeats)))
     emit()
     emit(table(f"2. Global links at n = 1000 (median of {repeats}; target <= 5 ms exact)",
                ["family", "sweep", "motions", "ms", "target"], global_links(repeats)))

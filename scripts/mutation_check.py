@@ -73,8 +73,8 @@ MUTATIONS: tuple[Mutation, ...] = (
     ),
     Mutation(
         "draw-top-k", "src/cprm/planners/selection.py",
-        "return np.sort(rng.choice(len(w), size=k, replace=False, p=p / p.sum()))",
-        'return np.sort(np.argsort(-p, kind="stable")[:k])',
+        "keys = rng.standard_exponential(len(p)) / p",
+        "keys = -p",
         "critical states are the k highest predictions, not drawn in proportion to them",
         (CRIT + "test_the_draw_follows_the_prediction_not_top_k_log_or_uniform",),
     ),
