@@ -27,10 +27,11 @@ success and cost are recorded; :mod:`cprm.bench_stats` turns the runs into
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,6 +65,19 @@ class Outcome:
     timings: dict[str, float]
     coverage: float | None = None
     bridging: float | None = None
+
+
+@contextlib.contextmanager
+def one_thread() -> Iterator[None]:
+    """Timed code runs single-threaded: torch's pool and the BLAS/OpenMP pools of numpy
+    and scipy, restored afterwards."""
+    torch_threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with threadpool_limits(limits=1):
+            yield
+    finally:
+        torch.set_num_threads(torch_threads)
 
 
 def method_config(method: str, n: int, seed: int, overrides: dict[str, Any]) -> PRMConfig:
@@ -163,15 +177,12 @@ def run_benchmark(
     sweeps = {m: list(sweep_override or preset.sweeps[m]) for m in methods if m in ROADMAP_METHODS}
     checkers = _check_problems(probs, models, sweeps, preset)
     make_output_dir(out_dir)
-    torch_threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    blas = threadpool_limits(limits=1)  # BLAS/OpenMP pools of numpy and scipy
     records: list[RunRecord] = []
     runs: list[dict[str, Any]] = []
     ompl_runs: dict[str, list[dict[str, Any]]] = {}
     t_bench = time.perf_counter()
     load_at_start = load_average()
-    try:
+    with one_thread():
         for method in methods:
             mi = METHODS.index(method)  # a method's run seeds do not depend on which others run
             t_method = time.perf_counter()
@@ -192,10 +203,8 @@ def run_benchmark(
                     if ok >= preset.stop_at * len(probs):
                         break
             progress(f"{method:15s} done in {time.perf_counter() - t_method:7.1f} s")
-    finally:
-        torch.set_num_threads(torch_threads)
-        blas.restore_original_limits()
-    results = aggregate(records, len(probs), provenance(load_at_start))
+        run_provenance = provenance(load_at_start)  # the thread limits the runs ran under
+    results = aggregate(records, len(probs), run_provenance)
     summary = summarize(results)
     files = [write_json(out_dir / "results.json", results), write_json(out_dir / "summary.json", summary)]
     meta = {"preset": dataclasses.asdict(preset), "seed": seed, "methods": methods, "skipped": skipped,
@@ -221,11 +230,9 @@ def run_benchmark(
         files.append(write_ompl_log(out_dir / "ompl.log", f"cprm_{preset.name}", log_planners, limit, seed=seed,
                                     setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
     files += plot_benchmark(results, out_dir)
-    if shown and choice:  # timed under the runs' conditions: one thread
-        torch.set_num_threads(1)
-        with threadpool_limits(limits=1):
+    if shown and choice:
+        with one_thread():  # the example is timed under the runs' conditions
             files.append(example_figure(probs[0], shown, models.get(shown), choice, preset.configs, out_dir))
-        torch.set_num_threads(torch_threads)
     table = headline_table(results, summary)
     atomic_write_text(out_dir / "headline.md", table + "\n")
     files.append(out_dir / "headline.md")

@@ -182,8 +182,6 @@ def empty_patches(inputs: WorldInputs, states: NDArray[np.float64],
     return inputs.counts[(w, *corner.T)] == 0
 
 
-
-
 @functools.lru_cache(maxsize=32)
 def _hash_powers(length: int, salt: int, axis: int) -> tuple[NDArray[np.uint64], NDArray[np.uint64]]:
     """Powers B^k and B^-k (mod 2^64, k = 0..length) of a fixed random odd base B."""

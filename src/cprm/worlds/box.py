@@ -253,15 +253,13 @@ class BoxWorld(World):
         ``cells_per_axis`` may be one number or one per axis; cells are square only when
         the bounds are, so pass per-axis counts proportional to the extents otherwise.
         """
-        occupied, res = self._occupancy(cells_per_axis)
-        return GridWorld(np.where(occupied, 100, 0), res, self.bounds[:, 0])
+        occupied = self.occupancy(cells_per_axis)
+        resolution = float((self.bounds[0, 1] - self.bounds[0, 0]) / occupied.shape[0])
+        return GridWorld(np.where(occupied, 100, 0), resolution, self.bounds[:, 0])
 
     def occupancy(self, cells_per_axis: int | tuple[int, ...]) -> NDArray[np.bool_]:
         """The blocked cells of :meth:`rasterize`, without building a grid world (the
         conditioning grid of every Critical PRM build needs only these)."""
-        return self._occupancy(cells_per_axis)[0]
-
-    def _occupancy(self, cells_per_axis: int | tuple[int, ...]) -> tuple[NDArray[np.bool_], float]:
         shape = (cells_per_axis,) * self.dim if isinstance(cells_per_axis, int) else tuple(cells_per_axis)
         if len(shape) != self.dim or min(shape) < 1:
             raise CprmInputError(f"rasterize needs {self.dim} positive cell counts, got {shape}")
@@ -276,7 +274,7 @@ class BoxWorld(World):
         occupied = np.zeros(shape, dtype=bool)
         for a, b in zip(first.tolist(), stop.tolist()):
             occupied[tuple(slice(i, j) for i, j in zip(a, b))] = True
-        return occupied, float(res[0])
+        return occupied
 
     def __repr__(self) -> str:
         return f"BoxWorld(family={self.family!r}, seed={self.seed}, boxes={self.n_boxes}, bounds={self.bounds.tolist()})"
