@@ -47,11 +47,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cprm.errors import CprmInputError
-from cprm.robots import RigidBody, robot_for
-from cprm.spaces import BoxSpace, FloatArray, StateSpace, format_state
+from cprm.robots import RigidBody, robot_for, robot_setup
+from cprm.spaces import BoxSpace, FloatArray, SE2Space, StateSpace, format_state
 from cprm.worlds.base import World
 from cprm.worlds.box import BoxWorld
 from cprm.worlds.grid import GridWorld
+from cprm.worlds.walls import WallWorld
 
 BoolArray = NDArray[np.bool_]
 #: The default resolution as a fraction of the world's longest side.
@@ -164,6 +165,9 @@ class CollisionChecker:
             lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
             self.sweep_margin = 0.5 * self.resolution * lipschitz
         #: Sphere tracing applies to a ball robot that does not rotate, on a grid.
+        #: Equal discs in SE(2) among walls: one compiled pass per batch of poses.
+        self._planar = (isinstance(self.world, WallWorld) and isinstance(self.space, SE2Space)
+                        and len(self._groups) == 1)
         self._traced = (self.sweep == "conservative" and isinstance(self.world, GridWorld)
                         and len(self.robot.radii) == 1 and not np.any(self.robot.centers)
                         and self.space.dim == self.space.workspace_dim)
@@ -181,6 +185,12 @@ class CollisionChecker:
         """A point robot in the box space spanned by the world's bounds."""
         return cls(world, BoxSpace(world.bounds), None, config or CollisionConfig())
 
+    @classmethod
+    def for_robot(cls, world: World, robot: str, config: CollisionConfig | None = None) -> CollisionChecker:
+        """The robot called ``robot`` (:data:`cprm.robots.ROBOTS`) in its space over the world."""
+        space, body = robot_setup(robot, world.bounds)
+        return cls(world, space, body, config or CollisionConfig())
+
     def prepare(self) -> None:
         """Build the world's lazy collision structures for this robot's balls now."""
         self.world.prepare([radius + self.sweep_margin for radius, _ in self._groups])
@@ -191,6 +201,9 @@ class CollisionChecker:
         margin = self.sweep_margin if margin is None else margin
         if self.robot.is_point:
             return ~self.world.spheres_collide(self.space.position(states), margin)
+        if self._planar:
+            assert isinstance(self.world, WallWorld)
+            return ~self.world.planar_bodies_collide(states, self.robot.centers, float(self.robot.radii[0]) + margin)
         centers = self.robot.world_centers(self.space, states)
         hit = np.zeros(states.shape[0], dtype=bool)
         for radius, idx in self._groups:

@@ -3,23 +3,35 @@
 from __future__ import annotations
 
 import os
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from cprm.spaces import FloatArray, StateSpace  # noqa: E402
+from cprm.robots import RigidBody  # noqa: E402
+from cprm.spaces import FloatArray, SE2Space, StateSpace  # noqa: E402
 from cprm.worlds.base import World  # noqa: E402
 from cprm.worlds.box import BoxWorld  # noqa: E402
 from cprm.worlds.grid import GridWorld  # noqa: E402
+from cprm.worlds.walls import WallWorld  # noqa: E402
+
+if TYPE_CHECKING:
+    from cprm.collision import CollisionChecker
 
 #: Beyond this many edges, a deterministic subset is drawn (the title says so).
 MAX_DRAWN_EDGES = 60_000
+#: Robot miniatures drawn along a path, evenly spaced in the space's metric.
+PATH_MINIATURES = 20
+#: The most critical poses drawn as robot outlines (more would hide the walls).
+TOP_POSES = 150
+#: Outline scale of the least and of the most critical pose drawn.
+MIN_SCALE, MAX_SCALE = 0.35, 1.0
 
 
 def draw_world(ax: Any, world: World) -> None:
@@ -29,6 +41,8 @@ def draw_world(ax: Any, world: World) -> None:
         for lo, hi in zip(world.mins, world.maxs):
             alpha = 0.5 if world.dim == 3 else 1.0
             ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], color="0.35", alpha=alpha, lw=0))
+    elif isinstance(world, WallWorld):
+        ax.add_collection(PolyCollection(list(world.corners()), facecolors="0.35", edgecolors="none"))
     elif isinstance(world, GridWorld):
         blocked = world.blocked if world.dim == 2 else world.blocked.mean(axis=2)
         ax.imshow(blocked.T.astype(float), origin="lower", extent=(x0, x1, y0, y1), cmap="Greys", vmin=0, vmax=1.4,
@@ -64,14 +78,44 @@ def draw_highlight(ax: Any, space: StateSpace, nodes: FloatArray, highlight: np.
         ax.scatter(pos[:, 0], pos[:, 1], s=60, c="gold", edgecolors="k", lw=0.8, zorder=5, label=f"critical ({hi.size})")
 
 
-def draw_path(ax: Any, space: StateSpace, path: FloatArray, start: FloatArray, goal: FloatArray) -> None:
-    """The path in red, the start as a green disc and the goal as a red star."""
+def path_poses(space: StateSpace, path: FloatArray, count: int = PATH_MINIATURES) -> FloatArray:
+    """``count`` states evenly spaced along a piecewise-geodesic path (its ends included),
+    so miniatures are as dense on long edges as on short ones."""
+    if len(path) < 2:
+        return path
+    lengths = space.distance(path[:-1], path[1:])
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    if cum[-1] <= 0:
+        return path[:1]
+    at = np.linspace(0.0, cum[-1], count)
+    seg = np.clip(np.searchsorted(cum, at, side="right") - 1, 0, len(lengths) - 1)
+    t = np.clip((at - cum[seg]) / np.where(lengths[seg] > 0, lengths[seg], 1.0), 0.0, 1.0)
+    return space.interpolate(path[seg], path[seg + 1], t)
+
+
+def draw_outlines(ax: Any, space: StateSpace, robot: RigidBody, states: FloatArray, **style: Any) -> None:
+    """The robot's outline placed at each state, as one collection."""
+    ax.add_collection(PolyCollection(list(robot.world_outlines(space, np.asarray(states).reshape(-1, space.dim))),
+                                     **style))
+
+
+def draw_path(ax: Any, space: StateSpace, path: FloatArray, start: FloatArray, goal: FloatArray,
+              robot: RigidBody | None = None) -> None:
+    """The path in red, the start as a green disc and the goal as a red star. An SE(2)
+    body with an outline is also drawn at start, goal and evenly along the path: its
+    heading, which the trace hides, is what an SE(2) plan is about."""
     if len(path):
         p = space.position(path)
         ax.plot(p[:, 0], p[:, 1], "-", color="tab:red", lw=2)
+    if robot is not None and robot.outline is not None and isinstance(space, SE2Space):
+        if len(path):
+            draw_outlines(ax, space, robot, path_poses(space, path), facecolors="tab:red", edgecolors="darkred",
+                          alpha=0.3, lw=0.5, zorder=4)
+        draw_outlines(ax, space, robot, start, facecolors="tab:green", edgecolors="k", lw=0.8, zorder=6)
+        draw_outlines(ax, space, robot, goal, facecolors="tab:red", edgecolors="k", lw=0.8, zorder=6)
     s, g = space.position(start[None])[0], space.position(goal[None])[0]
-    ax.plot(s[0], s[1], "o", color="tab:green", ms=9, mec="k", label="start")
-    ax.plot(g[0], g[1], "*", color="tab:red", ms=13, mec="k", label="goal")
+    ax.plot(s[0], s[1], "o", color="tab:green", ms=9, mec="k", label="start", zorder=7)
+    ax.plot(g[0], g[1], "*", color="tab:red", ms=13, mec="k", label="goal", zorder=7)
 
 
 def plot_plan(
@@ -85,14 +129,16 @@ def plot_plan(
     goal: FloatArray,
     title: str = "",
     highlight: np.ndarray | None = None,
+    robot: RigidBody | None = None,
 ) -> None:
     """Write a figure of the world, the roadmap, the path, start and goal; ``highlight``
-    names nodes to draw large (Critical PRM's critical states)."""
+    names nodes to draw large (Critical PRM's critical states); an SE(2) ``robot`` with
+    an outline is drawn along the path (:func:`draw_path`)."""
     fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
     draw_world(ax, world)
     note = draw_roadmap(ax, space, nodes, np.asarray(edges, dtype=np.intp).reshape(-1, 2))
     draw_highlight(ax, space, nodes, highlight)
-    draw_path(ax, space, np.asarray(path), np.asarray(start), np.asarray(goal))
+    draw_path(ax, space, np.asarray(path), np.asarray(start), np.asarray(goal), robot)
     if world.dim == 3:
         note += " (x-y projection)"
     ax.set_title(title + ("\n" + note.strip() if note else ""), fontsize=10)
@@ -101,11 +147,45 @@ def plot_plan(
     plt.close(fig)
 
 
-def draw_labels(fig: Any, ax: Any, world: World, states: FloatArray, scores: np.ndarray) -> None:
-    """Samples sized and coloured by log criticality; score-0 samples as small grey dots."""
+def draw_pose_scores(fig: Any, ax: Any, space: StateSpace, robot: RigidBody, states: FloatArray,
+                     scores: np.ndarray, label: str, top: int = TOP_POSES) -> None:
+    """The ``top`` highest-scoring poses (score > 0) as robot outlines, scaled about their
+    reference point and coloured by log(1 + score), over the rest as grey dots: in SE(2)
+    criticality depends on the heading, which a dot cannot show (the paper's Fig. 5b/c)."""
+    x = np.asarray(states)
+    logc = np.log1p(np.maximum(np.asarray(scores, dtype=np.float64), 0.0))
+    positive = np.flatnonzero(logc > 0)
+    shown = positive[np.argsort(logc[positive], kind="stable")][-top:]  # ascending: the most critical on top
+    rest = np.setdiff1d(np.arange(len(x)), shown)
+    pos = space.position(x)
+    ax.scatter(pos[rest, 0], pos[rest, 1], s=3, c="0.6", lw=0, label=f"not drawn ({rest.size})")
+    if not shown.size:
+        return
+    vals = logc[shown]
+    scale = MIN_SCALE + (MAX_SCALE - MIN_SCALE) * vals / vals.max()
+    placed = robot.world_outlines(space, x[shown])
+    ref = pos[shown][:, None, :]
+    polys = PolyCollection(list(ref + scale[:, None, None] * (placed - ref)), array=vals, cmap="plasma",
+                           edgecolors="k", linewidths=0.2, zorder=4)
+    ax.add_collection(polys)
+    fig.colorbar(polys, ax=ax, fraction=0.046, pad=0.04, label=f"{label}log(1 + criticality)")
+    # The legend's marker takes the colour of the median pose drawn, as in draw_labels.
+    ax.scatter([], [], s=40, marker="s", color=polys.to_rgba(np.median(vals, keepdims=True))[0], lw=0.3,
+               edgecolors="k", label=f"top {shown.size} of {positive.size} critical")
+
+
+def draw_labels(fig: Any, ax: Any, world: World, states: FloatArray, scores: np.ndarray,
+                robot: RigidBody | None = None) -> None:
+    """Samples sized and coloured by log criticality; score-0 samples as small grey dots.
+    SE(2) states of a ``robot`` with an outline are drawn as that outline
+    (:func:`draw_pose_scores`)."""
+    draw_world(ax, world)
+    if np.asarray(states).shape[1] == 3 and world.dim == 2 and robot is not None and robot.outline is not None:
+        draw_pose_scores(fig, ax, SE2Space(world.bounds), robot, states, scores, "")
+        ax.legend(loc="upper right", fontsize=8)
+        return
     pos = np.asarray(states)[:, :2]
     logc = np.log1p(np.asarray(scores, dtype=np.float64))
-    draw_world(ax, world)
     zero = logc <= 0
     ax.scatter(pos[zero, 0], pos[zero, 1], s=3, c="0.6", lw=0, label=f"score 0 ({zero.sum()})")
     order = np.argsort(logc[~zero])
@@ -127,13 +207,15 @@ def plot_labels(
     states: FloatArray,
     scores: np.ndarray,
     title: str = "",
+    robot: RigidBody | None = None,
 ) -> None:
-    """Samples sized and coloured by log criticality over the world (the paper's Fig. 3c).
+    """Samples sized and coloured by log criticality over the world (the paper's Fig. 3c;
+    Fig. 5b for SE(2) poses of a ``robot`` with an outline).
 
     Non-critical samples (score 0) are small grey dots, so the few critical ones stand out.
     """
     fig, ax = plt.subplots(figsize=(7, 7), layout="constrained")
-    draw_labels(fig, ax, world, states, scores)
+    draw_labels(fig, ax, world, states, scores, robot)
     if world.dim == 3:
         title += "\n(x-y projection)"
     ax.set_title(title, fontsize=10)
@@ -172,6 +254,35 @@ def plot_criticality_map(
     left.set_title("prediction" + (f" (slice z = {z:.3f})" if world.dim == 3 else ""), fontsize=10)
     draw_labels(fig, right, world, states, scores)
     right.set_title("labels" + (" (x-y projection)" if world.dim == 3 else ""), fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    fig.savefig(path_png, dpi=110)
+    plt.close(fig)
+
+
+def plot_pose_criticality(
+    path_png: str | os.PathLike,
+    world: World,
+    checker: CollisionChecker,
+    predict: Callable[[FloatArray], np.ndarray],
+    states: FloatArray,
+    scores: np.ndarray,
+    title: str = "",
+    samples: int = 4000,
+    seed: int = 0,
+) -> None:
+    """Predicted criticality of uniform free poses of ``checker``'s robot, beside the
+    ground-truth labels (the paper's Fig. 5b/c). A map over positions cannot show SE(2)
+    criticality, which depends on the heading, so the most critical poses are drawn as
+    robot outlines instead (:func:`draw_pose_scores`)."""
+    poses = checker.space.sample_uniform(samples, np.random.default_rng(seed))
+    poses = poses[checker.check_states(poses)]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 6), layout="constrained")
+    draw_world(left, world)
+    draw_pose_scores(fig, left, checker.space, checker.robot, poses, np.asarray(predict(poses)), "predicted ")
+    left.legend(loc="upper right", fontsize=8)
+    left.set_title(f"prediction at {len(poses)} uniform free poses", fontsize=10)
+    draw_labels(fig, right, world, states, scores, checker.robot)
+    right.set_title("labels", fontsize=10)
     fig.suptitle(title, fontsize=11)
     fig.savefig(path_png, dpi=110)
     plt.close(fig)

@@ -7,12 +7,19 @@ and, for SE(2)/SE(3), its rotation turns their body-frame centres.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from cprm.errors import CprmInputError
-from cprm.spaces import FloatArray, StateSpace
+from cprm.spaces import BoxSpace, FloatArray, SE2Space, StateSpace
+
+#: The L robot of the SE(2) experiment: arm length and width (unit-square worlds), and
+#: how much wider than the arm its covering discs are.
+L_ARM, L_WIDTH, L_COVER = 0.12, 0.02, 1.15
+#: Robots by name: ``point`` (the box space of the world) and ``l-shape`` (SE(2)).
+ROBOTS = ("point", "l-shape")
 
 
 @dataclass(frozen=True, eq=False)
@@ -22,6 +29,9 @@ class RigidBody:
     centers: FloatArray
     radii: FloatArray
     name: str = "body"
+    #: The exact body-frame polygon the balls cover (2D), ``float[V, 2]``, when the body
+    #: stands for one (plots draw it; tests check paths against it).
+    outline: FloatArray | None = None
 
     def __post_init__(self) -> None:
         c = np.atleast_2d(np.asarray(self.centers, dtype=np.float64))
@@ -32,6 +42,8 @@ class RigidBody:
             raise CprmInputError(f"robot {self.name}: radii must be finite and non-negative")
         object.__setattr__(self, "centers", c)
         object.__setattr__(self, "radii", r)
+        if self.outline is not None:
+            object.__setattr__(self, "outline", np.asarray(self.outline, dtype=np.float64).reshape(-1, 2))
 
     @classmethod
     def point(cls, dim: int) -> RigidBody:
@@ -42,6 +54,37 @@ class RigidBody:
     def ball(cls, radius: float, dim: int) -> RigidBody:
         """A disc (2D) or sphere (3D) robot."""
         return cls(np.zeros((1, dim)), np.array([radius]), f"ball{radius:g}")
+
+    @classmethod
+    def l_shape(cls, arm: float = L_ARM, width: float = L_WIDTH, cover: float = L_COVER) -> RigidBody:
+        """An L of two perpendicular arms ``arm`` long and ``width`` wide, its reference
+        point at the corner (the centre of the square where the arms meet), arms along
+        the body's +x and +y.
+
+        Discs of radius ``cover * width / 2`` sit on each arm's centre line, spaced so
+        that their union covers the arm's rectangle exactly to its corners (a disc of
+        radius ``r`` covers a strip of half-width ``h`` over a length ``2 sqrt(r^2 - h^2)``),
+        so a free set of discs means a free L. ``cover`` trades the discs' overreach
+        (``(cover - 1) * width / 2`` on the long sides) against their number.
+        """
+        if not (arm > width > 0 and math.isfinite(arm)):
+            raise CprmInputError(f"robot l-shape: need arm > width > 0, got arm {arm} and width {width}")
+        if not cover > 1:
+            raise CprmInputError(f"robot l-shape: cover must exceed 1 (discs wider than the arm), got {cover}")
+        h = width / 2
+        r = cover * h
+        reach = 2 * math.sqrt(r * r - h * h)  # length of strip one disc covers
+
+        def strip(start: float, stop: float) -> FloatArray:
+            """Centres covering the strip from ``start`` to ``stop`` along an arm."""
+            span = max(stop - start - reach, 0.0)
+            count = int(math.ceil(span / reach - 1e-9)) + 1
+            return start + reach / 2 + np.linspace(0.0, span, count)
+
+        xs, ys = strip(-h, arm - h), strip(h, arm - h)  # the y arm starts past the corner square
+        centers = np.vstack([np.column_stack([xs, np.zeros_like(xs)]), np.column_stack([np.zeros_like(ys), ys])])
+        outline = np.array([[-h, -h], [arm - h, -h], [arm - h, h], [h, h], [h, arm - h], [-h, arm - h]])
+        return cls(centers, np.full(len(centers), r), "l-shape", outline)
 
     @property
     def dim(self) -> int:
@@ -62,7 +105,7 @@ class RigidBody:
         rot = space.rotation_matrices(states)
         if rot is None:
             return pos[:, None, :] + self.centers[None, :, :]
-        return pos[:, None, :] + np.einsum("nij,sj->nsi", rot, self.centers)
+        return pos[:, None, :] + np.matmul(rot, self.centers.T).transpose(0, 2, 1)
 
     def radius_groups(self) -> list[tuple[float, np.ndarray]]:
         """Ball indices grouped by radius, so each group is one world query."""
@@ -70,7 +113,20 @@ class RigidBody:
         return [(float(r), np.flatnonzero(self.radii == r)) for r in radii]
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "centers": self.centers.tolist(), "radii": self.radii.tolist()}
+        out = {"name": self.name, "centers": self.centers.tolist(), "radii": self.radii.tolist()}
+        if self.outline is not None:
+            out["outline"] = self.outline.tolist()
+        return out
+
+    def world_outlines(self, space: StateSpace, states: FloatArray) -> FloatArray:
+        """The outline placed at each state, ``float[N, V, 2]`` (2D bodies with one)."""
+        if self.outline is None:
+            raise CprmInputError(f"robot {self.name} has no outline")
+        pos = space.position(states)
+        rot = space.rotation_matrices(states)
+        if rot is None:
+            return pos[:, None, :] + self.outline[None]
+        return pos[:, None, :] + np.einsum("nij,vj->nvi", rot, self.outline)
 
 
 def robot_for(space: StateSpace, body: RigidBody | None = None) -> RigidBody:
@@ -81,3 +137,19 @@ def robot_for(space: StateSpace, body: RigidBody | None = None) -> RigidBody:
         raise CprmInputError(f"robot {body.name} is {body.dim}D but the {space.name} workspace is {space.workspace_dim}D")
     return body
 
+
+
+def robot_setup(name: str, bounds: FloatArray) -> tuple[StateSpace, RigidBody | None]:
+    """The state space and body of the robot called ``name`` in a world with ``bounds``.
+
+    The L's rotation weight is its lever arm: the farthest disc centre from the corner,
+    so a unit of the metric moves no body point much more than a unit of length.
+    """
+    if name == "point":
+        return BoxSpace(bounds), None
+    if name == "l-shape":
+        body = RigidBody.l_shape()
+        if bounds.shape[0] != 2:
+            raise CprmInputError(f"robot l-shape moves in the plane, but the world is {bounds.shape[0]}D")
+        return SE2Space(bounds, rotation_weight=round(body.bounding_radius, 3)), body
+    raise CprmInputError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}", field="robot")

@@ -58,12 +58,12 @@ def choose_budgets(results: Mapping[str, Any], method: str) -> ExampleChoice | N
 
 
 def example_figure(problem: Problem, method: str, model: CriticalityModel | None, choice: ExampleChoice,
-                   configs: Mapping[str, Mapping[str, Any]], out: Path, seed: int = 0) -> Path:
+                   configs: Mapping[str, Mapping[str, Any]], out: Path, seed: int = 0, robot: str = "point") -> Path:
     """Draw the two roadmaps on ``problem`` (see the module docstring for the budgets)."""
     from cprm.planners.registry import config_class
     from cprm.plots import plot_roadmap_panels
 
-    checker = CollisionChecker.point_robot(problem.world)
+    checker = CollisionChecker.for_robot(problem.world, robot)
     panels = []
     for name, n in ((method, choice.critical_n), ("uniform", choice.uniform_n)):
         cfg: PRMConfig = config_class(name)(n=n, seed=seed, **configs.get(name, {}))

@@ -18,10 +18,11 @@ from numpy.typing import NDArray
 from cprm.roadmap import Roadmap
 from cprm.worlds.base import World
 from cprm.worlds.box import BoxWorld, Passage
+from cprm.worlds.walls import WallPassage, WallWorld
 
 
-def _passages(world: World) -> list[Passage]:
-    return world.passages if isinstance(world, BoxWorld) else []
+def _passages(world: World) -> list[Passage] | list[WallPassage]:
+    return world.passages if isinstance(world, (BoxWorld, WallWorld)) else []
 
 
 def coverage(world: World, critical: NDArray[np.float64]) -> float | None:
@@ -36,8 +37,14 @@ def coverage(world: World, critical: NDArray[np.float64]) -> float | None:
     return float(np.mean([bool((p.distance(pos) <= max(p.width, p.depth / 2)).any()) for p in passages]))
 
 
-def crossing_edges(passage: Passage, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
+def crossing_edges(passage: Passage | WallPassage, a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.bool_]:
     """Which segments ``a[i] -> b[i]`` cross the passage's mid-plane inside the slot."""
+    if isinstance(passage, WallPassage):  # the mid-line t = 0 within |s| <= gap / 2
+        sa, ta = passage.local(a)
+        sb, tb = passage.local(b)
+        crosses = (ta * tb <= 0) & (ta != tb)
+        u = np.where(crosses, ta / np.where(crosses, ta - tb, 1.0), 0.0)
+        return crosses & (np.abs(sa + u * (sb - sa)) <= passage.gap / 2)
     ax = passage.axis
     mid = passage.centre[ax]
     da = a[:, ax] - mid

@@ -10,6 +10,7 @@ from typing import Any
 from cprm.errors import CprmInputError
 from cprm.io import is_int, read_toml
 from cprm.planners.registry import ROADMAP_METHODS, config_class
+from cprm.robots import ROBOTS
 
 
 @dataclass
@@ -30,6 +31,8 @@ class BenchPreset:
     #: OMPL's time budgets in seconds (ascending).
     ompl_budgets: list[float] = field(default_factory=lambda: [0.1, 1.0])
     stop_at: float = 1.0
+    #: The robot (:data:`cprm.robots.ROBOTS`); ``l-shape`` plans in SE(2).
+    robot: str = "point"
 
     def __post_init__(self) -> None:
         if not is_int(self.problems) or self.problems < 1:
@@ -52,6 +55,8 @@ class BenchPreset:
                 config_class(method)(**fields)
             except (TypeError, CprmInputError) as exc:
                 raise CprmInputError(f"[configs.{method}]: {exc}") from None
+        if self.robot not in ROBOTS:
+            raise CprmInputError(f"robot must be one of {', '.join(ROBOTS)}, got {self.robot!r}")
         b = self.ompl_budgets
         if not b or any(not isinstance(v, (int, float)) or not v > 0 for v in b) or sorted(b) != b:
             raise CprmInputError(f"ompl_budgets must be ascending positive seconds, got {b}")

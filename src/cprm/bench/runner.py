@@ -173,7 +173,7 @@ def run_benchmark(
         probs = problems_from_folder(worlds)[: problems or None]
     else:
         probs = held_out_problems(preset.family, problems or preset.problems, seed, preset.params,
-                                  training_world_seeds(list(models.values())))
+                                  training_world_seeds(list(models.values())), preset.robot)
     sweeps = {m: list(sweep_override or preset.sweeps[m]) for m in methods if m in ROADMAP_METHODS}
     checkers = _check_problems(probs, models, sweeps, preset)
     make_output_dir(out_dir)
@@ -232,7 +232,8 @@ def run_benchmark(
     files += plot_benchmark(results, out_dir)
     if shown and choice:
         with one_thread():  # the example is timed under the runs' conditions
-            files.append(example_figure(probs[0], shown, models.get(shown), choice, preset.configs, out_dir))
+            files.append(example_figure(probs[0], shown, models.get(shown), choice, preset.configs, out_dir,
+                                        robot=preset.robot))
     table = headline_table(results, summary)
     atomic_write_text(out_dir / "headline.md", table + "\n")
     files.append(out_dir / "headline.md")
@@ -249,7 +250,7 @@ def _check_problems(probs: list[Problem], models: dict[str, CriticalityModel], s
     checkers = []
     for p in probs:
         try:
-            checker = CollisionChecker.point_robot(p.world)
+            checker = CollisionChecker.for_robot(p.world, preset.robot)
             checker.check_free(p.start, "start")
             checker.check_free(p.goal, "goal")
             for model in models.values():
@@ -273,7 +274,8 @@ def _record(method: str, sweep: float, k: int, o: Outcome, prob: Problem, checke
             records: list[RunRecord], runs: list[dict[str, Any]]) -> None:
     valid = True
     if o.success:
-        valid = validate_path(prob.world, checker.space, o.path, resolution=checker.resolution / 10).valid
+        valid = validate_path(prob.world, checker.space, o.path, resolution=checker.resolution / 10,
+                              robot=checker.robot).valid
     cost = o.cost if o.success else math.inf
     phases = {key: float(o.timings[key]) for key in PHASES if key in o.timings}
     records.append(RunRecord(method, sweep, k, bool(o.success), float(o.time_s), float(cost), phases or None,

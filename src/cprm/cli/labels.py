@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import click
@@ -81,12 +82,16 @@ def label_stats(data: str) -> None:
 @click.option("--world", "world_id", type=int, default=0, show_default=True)
 @click.option("--out", required=True, type=click.Path(dir_okay=False))
 def plot_labels(data: str, world_id: int, out: str) -> None:
-    """Draw a world's samples sized and coloured by log criticality."""
-    from cprm.labels.store import load_labelled_world
+    """Draw a world's samples sized and coloured by log criticality (SE(2) poses as the
+    dataset's robot)."""
+    from cprm.labels.store import load_labelled_world, read_manifest
     from cprm.plots import plot_labels as draw
+    from cprm.robots import robot_setup
 
     check_figure_path(out)
     lw = load_labelled_world(data, world_id)
+    _, body = robot_setup(read_manifest(Path(data))["config"].get("robot", "point"), lw.world.bounds)
     crit = int((lw.scores > 0).sum())
-    draw(out, lw.world, lw.states, lw.scores, f"{data}: world {world_id}, {crit} of {len(lw.scores)} critical")
+    draw(out, lw.world, lw.states, lw.scores, f"{data}: world {world_id}, {crit} of {len(lw.scores)} critical",
+         robot=body)
     click.echo(f"wrote {out}")

@@ -93,18 +93,29 @@ def eval_model(model_name: str, data: str, max_worlds: int | None, json_out: str
 @click.option("--world", "world_id", type=int, default=0, show_default=True)
 @click.option("--out", required=True, type=click.Path(dir_okay=False))
 def plot_model(model_name: str, data: str, world_id: int, out: str) -> None:
-    """Predicted criticality over a dense grid of a world, beside its labels (Fig. 3d)."""
-    from cprm.labels.store import load_labelled_world
+    """Predicted criticality over a dense grid of a world, beside its labels (Fig. 3d);
+    for a rotating robot, the most critical of many free poses instead (Fig. 5b/c)."""
+    from cprm.collision import CollisionChecker
+    from cprm.labels.store import load_labelled_world, read_manifest
     from cprm.learning.model import load_model
-    from cprm.plots import plot_criticality_map
+    from cprm.plots import plot_criticality_map, plot_pose_criticality
 
     check_figure_path(out)
     model = load_model(model_name)
+    robot = read_manifest(Path(data))["config"].get("robot", "point")
+    if robot != model.robot:
+        raise CprmInputError(f"model {model.name} is for robot {model.robot}, but {data} was labelled for {robot}")
     lw = load_labelled_world(data, world_id)
     inputs = model.condition(lw.world)
-    z = None
-    if lw.world.dim == 3 and lw.exact.size:
-        z = float(lw.exact.reshape(-1, 3)[0, 2])  # through the first wall's hole
-    plot_criticality_map(out, lw.world, lambda x: model.predict(lw.world, x, inputs=inputs), lw.states, lw.scores,
-                         f"{model.name} on {data} world {world_id}", z=z)
+    title = f"{model.name} on {data} world {world_id}"
+    if robot != "point":
+        checker = CollisionChecker.for_robot(lw.world, robot)
+        plot_pose_criticality(out, lw.world, checker, lambda x: model.predict(lw.world, x, inputs=inputs), lw.states,
+                              lw.scores, title)
+    else:
+        z = None
+        if lw.world.dim == 3 and lw.exact.size:
+            z = float(lw.exact.reshape(-1, 3)[0, 2])  # through the first wall's hole
+        plot_criticality_map(out, lw.world, lambda x: model.predict(lw.world, x, inputs=inputs), lw.states,
+                             lw.scores, title, z=z)
     click.echo(f"wrote {out}")

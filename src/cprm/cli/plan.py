@@ -19,9 +19,9 @@ from cprm.planners.base import PRMConfig, config_dict
 from cprm.planners.critical import CriticalConfig
 from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, make
 from cprm.roadmap import RoadmapConfig
-from cprm.robots import RigidBody
+from cprm.robots import ROBOTS, RigidBody
 from cprm.spaces import BoxSpace
-from cprm.worlds import BoxWorld, World, load_world
+from cprm.worlds import World, load_world
 
 
 def endpoints(world: World, start: str | None, goal: str | None, source: str) -> tuple[np.ndarray, np.ndarray, str]:
@@ -31,14 +31,19 @@ def endpoints(world: World, start: str | None, goal: str | None, source: str) ->
         raise CprmInputError("give both --start and --goal, or neither to use the world's first query")
     if start is not None and goal is not None:
         return parse_state(start, "start"), parse_state(goal, "goal"), ""
-    queries = world.queries if isinstance(world, BoxWorld) else []
+    queries = getattr(world, "queries", [])
     if not queries:
         raise CprmInputError(f"{source}: the world has no queries; pass --start and --goal")
     return queries[0].start, queries[0].goal, f"{source}: query 0: "
 
 
-def make_checker(world: World, robot_radius: float | None, collision: CollisionConfig) -> CollisionChecker:
-    """A point robot, or a disc/sphere robot of ``robot_radius`` (obstacles grow by it)."""
+def make_checker(world: World, robot: str, robot_radius: float | None, collision: CollisionConfig) -> CollisionChecker:
+    """A named robot (``point`` or ``l-shape``), or a disc/sphere robot of
+    ``robot_radius`` (obstacles grow by it)."""
+    if robot != "point":
+        if robot_radius is not None:
+            raise CprmInputError(f"--robot-radius makes a disc robot; it cannot be combined with --robot {robot}")
+        return CollisionChecker.for_robot(world, robot, collision)
     if robot_radius is None:
         return CollisionChecker.point_robot(world, collision)
     if not (robot_radius > 0 and math.isfinite(robot_radius)):
@@ -79,6 +84,9 @@ def summary(result: Any, connection: str) -> str:
     click.option("--candidates-per-sample", "gamma", type=float, default=None,
                  help="Γ: candidates predicted per roadmap sample (default: the model's)."),
     click.option("--time-limit", type=float, default=1.0, show_default=True, help="OMPL planners' time budget (s)."),
+    click.option("--robot", type=click.Choice(ROBOTS), default="point", show_default=True,
+                 help="The robot: a point in the world's box, or the L of the SE(2) experiment "
+                      "(states x,y,theta; theta in radians)."),
     click.option("--robot-radius", type=float, default=None,
                  help="A disc robot of this radius (world units) instead of a point: obstacles grow by it."),
 )
@@ -87,7 +95,7 @@ def summary(result: Any, connection: str) -> str:
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None, help="Draw the plan (.png, .svg, .pdf).")
 def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: int, seed: int, connection: str,
          gamma_multiplier: float, query_connection: str | None, resolution: float | None, model: str | None,
-         lam: float | None, gamma: float | None, time_limit: float, robot_radius: float | None,
+         lam: float | None, gamma: float | None, time_limit: float, robot: str, robot_radius: float | None,
          json_out: str | None, save_roadmap: bool, plot_out: str | None) -> None:
     """Plan from start to goal in a world file."""
     if json_out:
@@ -115,7 +123,7 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
     collision = CollisionConfig(resolution=resolution)
     world = load_world(world_path)
     s, g, where = endpoints(world, start, goal, world_path)
-    checker = make_checker(world, robot_radius, collision)
+    checker = make_checker(world, robot, robot_radius, collision)
     try:
         s = checker.check_free(s, "start")
         g = checker.check_free(g, "goal")
@@ -151,4 +159,5 @@ def draw(out: str, world: World, checker: CollisionChecker, result: Any, planner
     else:
         nodes, edges, budget = np.zeros((0, checker.space.dim)), np.zeros((0, 2), dtype=np.intp), "OMPL"
     title = f"{planner}, {budget}, seed={seed}: {status}, {result.timings['total'] * 1e3:.0f} ms"
-    plot_plan(out, world, checker.space, nodes, edges, result.path, start, goal, title, highlight=highlight)
+    plot_plan(out, world, checker.space, nodes, edges, result.path, start, goal, title, highlight=highlight,
+              robot=checker.robot)

@@ -9,6 +9,7 @@ from cprm.errors import CprmInputError
 from cprm.io import check_figure_path, check_output_file
 from cprm.worlds import BoxWorld, generate_world, load_world, save_world
 from cprm.worlds.families import FAMILIES, parse_param_strings
+from cprm.worlds.walls import WallWorld
 
 
 @click.group(cls=CprmGroup)
@@ -25,21 +26,36 @@ def world_generate(family: str, seed: int, params: tuple[str, ...], out: str) ->
     """Generate a seeded world of FAMILY and save it (.json)."""
     w = generate_world(family, seed, parse_param_strings(params))
     if not out.lower().endswith(".json"):
-        raise CprmInputError(f"{out}: generated box worlds are saved as .json")
+        raise CprmInputError(f"{out}: generated worlds are saved as .json")
     check_output_file(out)
+    if isinstance(w, WallWorld):  # a default query for the L, as the SE(2) benchmark draws them
+        import numpy as np
+
+        from cprm.bench.problems import region_query
+        from cprm.collision import CollisionChecker
+        from cprm.worlds.box import Query
+
+        start, goal = region_query(w, CollisionChecker.for_robot(w, "l-shape"), np.random.default_rng(seed))
+        w.queries = [Query(start, goal)]
     save_world(w, out)
-    click.echo(f"wrote {out}: {family}, seed {seed}, {w.n_boxes} boxes")
+    what = f"{w.n_walls} walls, {len(w.passages)} passages" if isinstance(w, WallWorld) else f"{w.n_boxes} boxes"
+    click.echo(f"wrote {out}: {family}, seed {seed}, {what}")
 
 
 @world.command("show")
 @click.argument("world_path", metavar="WORLD")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Figure to write (.png, .svg, .pdf).")
 def world_show(world_path: str, out: str) -> None:
-    """Draw a world file (box world, ROS map, grid) with its stored queries."""
+    """Draw a world file (box or wall world, ROS map, grid) with its stored queries."""
     from cprm.plots import plot_world
 
     check_figure_path(out)
     w = load_world(world_path)
-    what = f"{w.n_boxes} boxes" if isinstance(w, BoxWorld) else f"grid {'x'.join(map(str, getattr(w, 'shape', ())))}"
+    if isinstance(w, BoxWorld):
+        what = f"{w.n_boxes} boxes"
+    elif isinstance(w, WallWorld):
+        what = f"{w.n_walls} walls"
+    else:
+        what = f"grid {'x'.join(map(str, getattr(w, 'shape', ())))}"
     plot_world(out, w, f"{world_path}: {what}")
     click.echo(f"wrote {out}")

@@ -23,8 +23,9 @@ from cprm.labels.criticality import CriticalityConfig, betweenness
 from cprm.planners.base import PRMConfig
 from cprm.planners.uniform import UniformPRM
 from cprm.roadmap import RoadmapConfig
+from cprm.robots import ROBOTS
 from cprm.worlds import BoxWorld, generate_world, load_box_world, make_params
-from cprm.worlds.families import get_family
+from cprm.worlds.families import GeneratedWorld, get_family
 
 #: Default occupancy-grid cells per axis, by workspace dimension (the paper's appendix).
 DEFAULT_GRID_CELLS = {2: 100, 3: 36}
@@ -57,6 +58,9 @@ class LabelJob:
     shard_size: int = 50
     #: Grid cells per axis (``None`` = 100 in 2D, 36 in 3D).
     grid_cells: int | None = None
+    #: The robot whose roadmaps are labelled (:data:`cprm.robots.ROBOTS`): its space
+    #: and body decide which motions are free.
+    robot: str = "point"
     #: Box-world JSON files to label instead of a family, with their SHA-256 digests.
     world_files: list[str] | None = None
     world_digests: list[str] | None = None
@@ -88,6 +92,8 @@ class LabelJob:
             raise CprmInputError(f"seed must be non-negative, got {self.seed}", field="seed")
         if self.grid_cells is not None and not 1 <= self.grid_cells <= MAX_GRID_CELLS:
             raise CprmInputError(f"grid_cells must lie in 1..{MAX_GRID_CELLS}, got {self.grid_cells}", field="grid_cells")
+        if self.robot not in ROBOTS:
+            raise CprmInputError(f"unknown robot {self.robot!r}; known: {', '.join(ROBOTS)}", field="robot")
         RoadmapConfig(gamma_multiplier=self.gamma_multiplier)
         CollisionConfig(resolution=self.resolution)
 
@@ -128,7 +134,7 @@ def world_files_job(folder: str | os.PathLike, **fields: Any) -> LabelJob:
     return LabelJob(world_files=files, world_digests=[file_digest(p) for p in files], **fields)
 
 
-def load_job_world(job: LabelJob, index: int) -> BoxWorld:
+def load_job_world(job: LabelJob, index: int) -> GeneratedWorld:
     """The world with id ``index`` of a job."""
     if job.world_files is not None:
         return load_box_world(job.world_files[index])
@@ -142,7 +148,7 @@ def label_world(job: LabelJob, index: int) -> dict[str, Any]:
     if job.world_files is not None:
         seed_world = world.seed if world.seed is not None else -1  # the file's own seed, if it has one
     try:
-        checker = CollisionChecker.point_robot(world, CollisionConfig(resolution=job.resolution))
+        checker = CollisionChecker.for_robot(world, job.robot, CollisionConfig(resolution=job.resolution))
         config = PRMConfig(n=job.n, seed=seed_roadmap, roadmap=RoadmapConfig(gamma_multiplier=job.gamma_multiplier))
         roadmap = UniformPRM(checker, config).build().roadmap_
         assert roadmap is not None
@@ -151,7 +157,10 @@ def label_world(job: LabelJob, index: int) -> dict[str, Any]:
     except CprmInputError as exc:
         source = job.world_files[index] if job.world_files is not None else f"world {index}"
         raise CprmInputError(f"{source}: {exc}") from None
-    exact = world.exact if world.exact is not None else np.zeros(0)
+    exact = world.exact if getattr(world, "exact", None) is not None else np.zeros(0)
+    # Box worlds store their boxes; worlds of other kinds (walls) are regenerated from
+    # their family and seed when read back (:func:`cprm.labels.store.world_from_shard`).
+    boxes = (world.mins, world.maxs) if isinstance(world, BoxWorld) else (np.zeros((0, world.dim)),) * 2
     return {
         "family": world.family or "",
         "params": json.dumps(world.params, sort_keys=True),
@@ -160,8 +169,8 @@ def label_world(job: LabelJob, index: int) -> dict[str, Any]:
         "states": roadmap.nodes,
         "scores": labels.scores,
         "bounds": world.bounds,
-        "box_min": world.mins,
-        "box_max": world.maxs,
+        "box_min": boxes[0],
+        "box_max": boxes[1],
         "exact": exact,
         "grid": grid.blocked.astype(np.uint8),
         "grid_resolution": np.float64(grid.resolution),

@@ -31,7 +31,8 @@ from cprm.errors import CprmInputError
 from cprm.io import atomic_write, atomic_write_text, make_output_dir
 from cprm.labels.job import LabelJob
 from cprm.provenance import source_digest
-from cprm.worlds import BoxWorld
+from cprm.worlds import BoxWorld, World, generate_world
+from cprm.worlds.families import FAMILIES
 
 MANIFEST = "manifest.json"
 
@@ -157,6 +158,7 @@ def read_manifest(out: Path) -> dict[str, Any]:
         raise CprmInputError(f"{path}: field 'config' is not a valid label job ({exc})") from None
     if job.n_shards != manifest["n_shards"] or job.n_worlds != manifest["n_worlds"]:
         raise CprmInputError(f"{path}: fields 'n_worlds'/'n_shards' disagree with 'config'")
+    manifest["config"] = job.to_dict()  # fields added since it was written take their defaults
     return manifest
 
 
@@ -213,7 +215,7 @@ class LabelledWorld:
 
     world_id: int
     world_seed: int
-    world: BoxWorld
+    world: World
     states: np.ndarray
     scores: np.ndarray
     exact: np.ndarray
@@ -234,9 +236,13 @@ def world_from_shard(arrays: dict[str, Any], k: int) -> LabelledWorld:
     blo, bhi = arrays["box_offsets"][k], arrays["box_offsets"][k + 1]
     exact = arrays["exact"][k]
     exact = exact[~np.isnan(exact)]
-    world = BoxWorld(arrays["bounds"][k], arrays["box_min"][blo:bhi], arrays["box_max"][blo:bhi],
-                     family=str(arrays["families"][k]) or None, params=json.loads(str(arrays["params"][k])),
-                     seed=int(arrays["world_seeds"][k]), exact=exact if exact.size else None)
+    family, params, seed = str(arrays["families"][k]) or None, json.loads(str(arrays["params"][k])), int(arrays["world_seeds"][k])
+    world: World
+    if family in FAMILIES and FAMILIES[family].kind != "boxes":
+        world = generate_world(family, seed, params)  # a deterministic function of these
+    else:
+        world = BoxWorld(arrays["bounds"][k], arrays["box_min"][blo:bhi], arrays["box_max"][blo:bhi],
+                         family=family, params=params, seed=seed, exact=exact if exact.size else None)
     return LabelledWorld(int(arrays["world_ids"][k]), int(arrays["world_seeds"][k]), world,
                          arrays["states"][lo:hi], arrays["scores"][lo:hi], exact,
                          arrays["grid"][k], float(arrays["grid_resolution"][k]))

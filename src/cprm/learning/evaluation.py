@@ -30,11 +30,18 @@ from scipy import stats
 from cprm.errors import CprmInputError
 from cprm.labels.store import LabelledWorld, iter_shards, world_from_shard
 from cprm.learning.model import CriticalityModel
+from cprm.worlds.base import World
 from cprm.worlds.box import BoxWorld
+from cprm.worlds.walls import WallWorld
 
 
-def box_distance(world: BoxWorld, points: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Euclidean distance from each point to the nearest box (0 inside one)."""
+def obstacle_distance(world: World, states: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Euclidean distance from each state's position to the nearest obstacle (0 inside
+    one): the nearest-obstacle baseline ranking."""
+    points = np.asarray(states, dtype=np.float64)[:, : world.dim]
+    if isinstance(world, WallWorld):
+        return np.maximum(world.signed_distance(points), 0.0)
+    assert isinstance(world, BoxWorld)
     if world.n_boxes == 0:
         return np.full(len(points), np.inf)
     gap = np.maximum(np.maximum(world.mins[None] - points[:, None], points[:, None] - world.maxs[None]), 0.0)
@@ -101,7 +108,7 @@ def evaluate(model: CriticalityModel, worlds: list[LabelledWorld],
     """The model's ranking scores, then each baseline's, then a random ranking's."""
     rng = np.random.default_rng(0)
     baselines = baselines if baselines is not None else {
-        "nearest-obstacle": lambda lw: -box_distance(lw.world, lw.states),
+        "nearest-obstacle": lambda lw: -obstacle_distance(lw.world, lw.states),
     }
     rows = [_score(model.name, [(model.predict(lw.world, lw.states, log=True), lw.scores) for lw in worlds])]
     for name, rank in baselines.items():

@@ -38,6 +38,7 @@ from cprm.errors import CprmInputError
 from cprm.learning.preset import FeatureSpec
 from cprm.worlds.base import World
 from cprm.worlds.box import BoxWorld
+from cprm.worlds.walls import WallWorld
 
 
 @dataclass
@@ -62,10 +63,10 @@ class WorldInputs:
 def coarse_grid(world: World, cells: int) -> NDArray[np.bool_]:
     """The world's occupancy at ``cells`` per axis, by the cell-centre rule.
 
-    Box worlds use :meth:`BoxWorld.rasterize` (the grid the datasets store); other
+    Box and wall worlds use their ``occupancy`` (the grid the datasets store); other
     worlds test each cell centre. Cells are square only in a cubic world.
     """
-    if isinstance(world, BoxWorld):
+    if isinstance(world, (BoxWorld, WallWorld)):
         return world.occupancy(cells)
     b = world.bounds
     axes = [b[k, 0] + (b[k, 1] - b[k, 0]) * (np.arange(cells) + 0.5) / cells for k in range(world.dim)]

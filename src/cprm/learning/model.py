@@ -114,6 +114,11 @@ class CriticalityModel:
     def name(self) -> str:
         return self.preset.name
 
+    @property
+    def robot(self) -> str:
+        """The robot the model's training roadmaps were built for."""
+        return str((self.info.get("dataset") or {}).get("robot", self.preset.dataset.robot))
+
     def condition(self, world: World) -> WorldInputs:
         """The world's conditioning input y (refuses a world of the wrong kind)."""
         return world_inputs(self.spec, world)

@@ -190,6 +190,10 @@ class DatasetPreset:
     n: int = 1000
     roots: int | None = None
     seed: int = 0
+    #: The robot whose roadmaps are labelled (``point`` or ``l-shape``).
+    robot: str = "point"
+    #: Worlds of the held-out evaluation dataset ``cprm train-default`` labels.
+    held_out_worlds: int = 100
 
     @property
     def folder(self) -> str:

@@ -2,7 +2,7 @@
 
 ``cprm train-default`` runs this. For each shipped preset it labels the preset's
 training dataset (``<data>/<family>``, seed 0) and a held-out one (``<data>/<family>-test``,
-100 worlds from seed 1, a disjoint seed stream) unless they exist, trains the network,
+the preset's ``held_out_worlds`` from seed 1, a disjoint seed stream) unless they exist, trains the network,
 saves it as float16 into ``<out>/<preset>.pt``, and evaluates it on the held-out worlds.
 Labelling resumes, so an interrupted run picks up where it stopped.
 """
@@ -24,9 +24,8 @@ from cprm.learning.training import TrainReport, load_labelled_states, train_mode
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 #: The models cprm ships, in training order.
 SHIPPED = ("narrow2d-local", "narrow2d-local-paper", "narrow2d-exact", "narrow3d-local", "narrow3d-local-paper",
-           "narrow3d-exact")
-#: Held-out evaluation worlds per family (seed ``HELD_OUT_SEED``).
-HELD_OUT_WORLDS = 100
+           "narrow3d-exact", "voronoi2d-se2")
+#: Seed of the held-out evaluation datasets (their size is the preset's ``held_out_worlds``).
 HELD_OUT_SEED = 1
 
 
@@ -42,8 +41,10 @@ def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
     """The label job behind a preset's training (or held-out) dataset."""
     d = preset.dataset
     if held_out:
-        return LabelJob(family=d.family, params=d.params, worlds=HELD_OUT_WORLDS, n=d.n, roots=d.roots, seed=HELD_OUT_SEED)
-    return LabelJob(family=d.family, params=d.params, worlds=d.worlds, n=d.n, roots=d.roots, seed=d.seed)
+        return LabelJob(family=d.family, params=d.params, worlds=d.held_out_worlds, n=d.n, roots=d.roots,
+                        seed=HELD_OUT_SEED, robot=d.robot)
+    return LabelJob(family=d.family, params=d.params, worlds=d.worlds, n=d.n, roots=d.roots, seed=d.seed,
+                    robot=d.robot)
 
 
 def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:

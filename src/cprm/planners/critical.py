@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
-from cprm.learning.features import WorldInputs, check_world
+from cprm.learning.features import WorldInputs, check_world, state_width
 from cprm.learning.preset import SELECTIONS, FieldConfig
 from cprm.planners.base import BuildInfo, PRMConfig, RoadmapPlanner
 from cprm.planners.selection import Selection, select_field, select_proportional
@@ -119,6 +119,13 @@ class CriticalPRM(RoadmapPlanner):
         check_world(model.spec, checker.world)
         if checker.space.dim != checker.space.workspace_dim and model.spec.orientation == "none":
             raise CprmInputError(f"model {model.name} takes positions only, but the space is {checker.space.name}")
+        if state_width(model.spec) != checker.space.dim:
+            raise CprmInputError(f"model {model.name} takes {state_width(model.spec)}-number states, but the "
+                                 f"{checker.space.name} space has {checker.space.dim}")
+        trained_for = model.robot
+        if trained_for != "point" and checker.robot.name != trained_for:
+            raise CprmInputError(f"model {model.name} was trained for robot {trained_for!r}, not "
+                                 f"{checker.robot.name!r}; pass --robot {trained_for}", field="robot")
         cfg: CriticalConfig = self.config
         preset = model.preset.planner
         self.gamma = cfg.gamma if cfg.gamma is not None else preset.gamma

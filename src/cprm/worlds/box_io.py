@@ -66,8 +66,8 @@ def save_box_world(world: BoxWorld, path: str | os.PathLike) -> None:
     atomic_write_text(path, json.dumps(box_world_to_dict(world), indent=1) + "\n")
 
 
-def load_box_world(path: str | os.PathLike) -> BoxWorld:
-    """Read and validate a box-world JSON file."""
+def read_world_json(path: str | os.PathLike) -> Any:
+    """The parsed JSON of a world file, or a one-line error naming the file."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -76,13 +76,17 @@ def load_box_world(path: str | os.PathLike) -> BoxWorld:
     except UnicodeDecodeError:
         raise CprmInputError(f"{path}: not valid JSON (not UTF-8 text)") from None
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise CprmInputError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    return box_world_from_dict(data, str(path))
 
 
-def _vector(value: Any, where: str, length: int | None = None) -> np.ndarray:
+def load_box_world(path: str | os.PathLike) -> BoxWorld:
+    """Read and validate a box-world JSON file."""
+    return box_world_from_dict(read_world_json(path), str(path))
+
+
+def vector(value: Any, where: str, length: int | None = None) -> np.ndarray:
     if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
         raise CprmInputError(f"{where} must be a list of numbers, got {json.dumps(value)[:60]}")
     try:
@@ -96,40 +100,29 @@ def _vector(value: Any, where: str, length: int | None = None) -> np.ndarray:
     return arr
 
 
-def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
-    """Validate a parsed box-world document; ``source`` names it in errors."""
+def check_common(data: Any, source: str, fmt: str, version: int, keys: set[str],
+                 dims: tuple[int, ...]) -> tuple[np.ndarray, str | None, int | None, dict[str, Any]]:
+    """The fields every world format shares: the format tag and version, no unknown
+    keys, the bounds (``dims`` axes), and the optional family, seed and params."""
     if not isinstance(data, dict):
         raise CprmInputError(f"{source}: top level must be a JSON object")
-    fmt = data.get("format")
-    if fmt != FORMAT:
-        raise CprmInputError(f"{source}: field 'format' must be {FORMAT!r}, got {fmt!r}")
-    version = data.get("version")
-    if type(version) is not int or version != VERSION:
-        raise CprmInputError(f"{source}: field 'version' is {version!r}; this cprm reads version {VERSION}")
-    extra = sorted(set(data) - _KEYS)
+    if data.get("format") != fmt:
+        raise CprmInputError(f"{source}: field 'format' must be {fmt!r}, got {data.get('format')!r}")
+    got = data.get("version")
+    if type(got) is not int or got != version:
+        raise CprmInputError(f"{source}: field 'version' is {got!r}; this cprm reads version {version}")
+    extra = sorted(set(data) - keys)
     if extra:
-        raise CprmInputError(f"{source}: unknown field {extra[0]!r} (known: {', '.join(sorted(_KEYS))})")
+        raise CprmInputError(f"{source}: unknown field {extra[0]!r} (known: {', '.join(sorted(keys))})")
     if "bounds" not in data:
         raise CprmInputError(f"{source}: missing field 'bounds'")
     bounds_raw = data["bounds"]
-    if not isinstance(bounds_raw, list) or len(bounds_raw) not in (2, 3):
-        raise CprmInputError(f"{source}: field 'bounds' must list 2 or 3 [lo, hi] pairs")
-    bounds = np.stack([_vector(b, f"{source}: field 'bounds[{k}]'", 2) for k, b in enumerate(bounds_raw)])
+    axes = " or ".join(str(d) for d in dims)
+    if not isinstance(bounds_raw, list) or len(bounds_raw) not in dims:
+        raise CprmInputError(f"{source}: field 'bounds' must list {axes} [lo, hi] pairs")
+    bounds = np.stack([vector(b, f"{source}: field 'bounds[{k}]'", 2) for k, b in enumerate(bounds_raw)])
     if np.any(bounds[:, 1] <= bounds[:, 0]):
         raise CprmInputError(f"{source}: field 'bounds' needs lo < hi on every axis, got {bounds.tolist()}")
-    d = bounds.shape[0]
-    boxes = data.get("boxes")
-    if not isinstance(boxes, list):
-        raise CprmInputError(f"{source}: field 'boxes' must be a list of {{'min': [...], 'max': [...]}}")
-    mins = np.zeros((len(boxes), d))
-    maxs = np.zeros((len(boxes), d))
-    for k, box in enumerate(boxes):
-        if not isinstance(box, dict) or set(box) != {"min", "max"}:
-            raise CprmInputError(f"{source}: field 'boxes[{k}]' must have exactly the keys 'min' and 'max'")
-        mins[k] = _vector(box["min"], f"{source}: field 'boxes[{k}].min'", d)
-        maxs[k] = _vector(box["max"], f"{source}: field 'boxes[{k}].max'", d)
-        if np.any(mins[k] > maxs[k]):
-            raise CprmInputError(f"{source}: field 'boxes[{k}]' has min > max ({mins[k].tolist()} > {maxs[k].tolist()})")
     family = data.get("family")
     if family is not None and not isinstance(family, str):
         raise CprmInputError(f"{source}: field 'family' must be a string")
@@ -142,8 +135,27 @@ def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
     for key, value in params.items():
         if isinstance(value, float) and not math.isfinite(value):
             raise CprmInputError(f"{source}: field 'params.{key}' is not finite")
+    return bounds, family, seed, params
+
+
+def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
+    """Validate a parsed box-world document; ``source`` names it in errors."""
+    bounds, family, seed, params = check_common(data, source, FORMAT, VERSION, _KEYS, dims=(2, 3))
+    d = bounds.shape[0]
+    boxes = data.get("boxes")
+    if not isinstance(boxes, list):
+        raise CprmInputError(f"{source}: field 'boxes' must be a list of {{'min': [...], 'max': [...]}}")
+    mins = np.zeros((len(boxes), d))
+    maxs = np.zeros((len(boxes), d))
+    for k, box in enumerate(boxes):
+        if not isinstance(box, dict) or set(box) != {"min", "max"}:
+            raise CprmInputError(f"{source}: field 'boxes[{k}]' must have exactly the keys 'min' and 'max'")
+        mins[k] = vector(box["min"], f"{source}: field 'boxes[{k}].min'", d)
+        maxs[k] = vector(box["max"], f"{source}: field 'boxes[{k}].max'", d)
+        if np.any(mins[k] > maxs[k]):
+            raise CprmInputError(f"{source}: field 'boxes[{k}]' has min > max ({mins[k].tolist()} > {maxs[k].tolist()})")
     exact = data.get("exact")
-    exact_arr = None if exact is None else _vector(exact, f"{source}: field 'exact'")
+    exact_arr = None if exact is None else vector(exact, f"{source}: field 'exact'")
     queries_raw = data.get("queries", [])
     if not isinstance(queries_raw, list):
         raise CprmInputError(f"{source}: field 'queries' must be a list")
@@ -151,8 +163,8 @@ def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
     for k, q in enumerate(queries_raw):
         if not isinstance(q, dict) or set(q) != {"start", "goal"}:
             raise CprmInputError(f"{source}: field 'queries[{k}]' must have exactly the keys 'start' and 'goal'")
-        start = _vector(q["start"], f"{source}: field 'queries[{k}].start'", d)
-        goal = _vector(q["goal"], f"{source}: field 'queries[{k}].goal'", d)
+        start = vector(q["start"], f"{source}: field 'queries[{k}].start'", d)
+        goal = vector(q["goal"], f"{source}: field 'queries[{k}].goal'", d)
         queries.append(Query(start, goal))
     passages_raw = data.get("passages", [])
     if not isinstance(passages_raw, list):
@@ -161,8 +173,8 @@ def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
     for k, q in enumerate(passages_raw):
         if not isinstance(q, dict) or set(q) != {"min", "max", "axis"}:
             raise CprmInputError(f"{source}: field 'passages[{k}]' must have exactly the keys 'min', 'max' and 'axis'")
-        lo = _vector(q["min"], f"{source}: field 'passages[{k}].min'", d)
-        hi = _vector(q["max"], f"{source}: field 'passages[{k}].max'", d)
+        lo = vector(q["min"], f"{source}: field 'passages[{k}].min'", d)
+        hi = vector(q["max"], f"{source}: field 'passages[{k}].max'", d)
         if np.any(lo > hi):
             raise CprmInputError(f"{source}: field 'passages[{k}]' has min > max")
         if type(q["axis"]) is not int or not 0 <= q["axis"] < d:

@@ -1,6 +1,6 @@
 """Seeded generators of world families, with typed parameters.
 
-A family is a parameter dataclass plus a function ``(rng, params) -> BoxWorld``.
+A family is a parameter dataclass plus a function ``(rng, params) -> world`` (a box or wall world).
 ``generate_world(name, seed, params)`` is deterministic: the same seed and parameters
 give the same world, so a dataset is reproducible from its manifest alone.
 
@@ -18,6 +18,9 @@ give the same world, so a dataset is reproducible from its manifest alone.
     side ``gap``. The default gap is wider than in 2D (0.05) because the chance of a
     uniform sample landing in a hole scales with its area, not its width. Exact
     representation: hole centres ``(x, y, z)``, padded to ``3 * max_walls`` numbers.
+``voronoi2d``
+    Oriented walls on the borders of a Voronoi diagram, one passage cut per border, in
+    a :class:`~cprm.worlds.walls.WallWorld` (see :mod:`cprm.worlds.voronoi`).
 """
 
 from __future__ import annotations
@@ -31,8 +34,12 @@ import numpy as np
 
 from cprm.errors import CprmInputError
 from cprm.worlds.box import BoxWorld, Passage, Query
+from cprm.worlds.voronoi import VoronoiParams, voronoi_world
+from cprm.worlds.walls import WallWorld
 
 EXACT_PAD = -1.0
+#: What a family generates.
+GeneratedWorld = BoxWorld | WallWorld
 
 
 @dataclass
@@ -162,8 +169,10 @@ class Family:
 
     name: str
     default_params: Callable[[], Any]
-    build: Callable[[np.random.Generator, Any], BoxWorld]
+    build: Callable[[np.random.Generator, Any], GeneratedWorld]
     summary: str
+    #: The world class it makes: ``"boxes"`` (:class:`BoxWorld`) or ``"walls"`` (:class:`WallWorld`).
+    kind: str = "boxes"
 
 
 FAMILIES: dict[str, Family] = {
@@ -174,6 +183,11 @@ FAMILIES: dict[str, Family] = {
     "narrow3d": Family(
         "narrow3d", _narrow3d_defaults, lambda rng, p: _narrow(rng, p, 3, "narrow3d"),
         "unit cube, 1-3 slabs each with one square hole",
+    ),
+    "voronoi2d": Family(
+        "voronoi2d", VoronoiParams, voronoi_world,
+        "unit square, walls on the borders of 8-12 Voronoi regions, one passage per border (oriented walls)",
+        "walls",
     ),
 }
 
@@ -222,7 +236,7 @@ def parse_param_strings(items: list[str] | tuple[str, ...]) -> dict[str, str]:
     return out
 
 
-def generate_world(family: str, seed: int, params: dict[str, Any] | None = None) -> BoxWorld:
+def generate_world(family: str, seed: int, params: dict[str, Any] | None = None) -> GeneratedWorld:
     """Generate the world of ``family`` for ``seed`` (deterministic)."""
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise CprmInputError(f"seed must be a non-negative integer, got {seed!r}")

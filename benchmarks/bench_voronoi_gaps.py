@@ -1,0 +1,85 @@
+"""Which gaps the L robot can cross: connectivity of a discretized C-space.
+
+One straight wall of the given thickness crosses a 0.5 × 0.5 box with one gap in its
+middle. Every cell of an (x, y, θ) grid over the box (``--step`` in position, one
+degree in θ, θ periodic) is tested with the collision checker's own state test, so
+the robot is the one the planners check: the L's covering discs grown by the sweep
+margin of the default resolution, and, with ``--exact``, the bare discs. The gap is
+passable when a free cell below the wall and one above it lie in the same
+6-connected component (``scipy.ndimage.label``). A discretized C-space can close
+passages narrower than a cell or bridge ones thinner than a cell, so the step is
+reported beside the verdict.
+
+Run: .venv/bin/python benchmarks/bench_voronoi_gaps.py [--gaps 0.03,0.05,0.055,0.06] [--wall 0.025]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from scipy import ndimage
+
+import harness  # noqa: F401  (one BLAS thread; import before numpy)
+from cprm.collision import CollisionChecker
+from cprm.worlds.walls import WallWorld
+
+LO, HI = 0.25, 0.75
+
+
+def gap_world(gap: float, wall: float) -> WallWorld:
+    left = (0.5 - gap / 2 - LO) / 2
+    return WallWorld(np.array([[LO, HI], [LO, HI]]),
+                     centers=[[LO + left, 0.5], [HI - left, 0.5]], angles=[0.0, 0.0],
+                     half=[[left, wall / 2], [left, wall / 2]])
+
+
+def passable(gap: float, wall: float, step: float, margin: bool) -> tuple[bool, float, float]:
+    """(connected, free fraction, seconds) for one gap."""
+    checker = CollisionChecker.for_robot(gap_world(gap, wall), "l-shape")
+    xs = np.arange(LO + step / 2, HI, step)
+    th = np.deg2rad(np.arange(-180, 180, 1.0))
+    free = np.zeros((len(xs), len(xs), len(th)), dtype=bool)
+    t0 = time.perf_counter()
+    for i, x in enumerate(xs):
+        g = np.stack(np.meshgrid(xs, th, indexing="ij"), -1).reshape(-1, 2)
+        states = np.column_stack([np.full(len(g), x), g[:, 0], g[:, 1]])
+        ok = checker.check_states(states) if margin else checker._valid(states, 0.0)
+        free[i] = ok.reshape(len(xs), len(th))
+    # theta is periodic: label with a wrapped copy, then merge the seam.
+    labels, _ = ndimage.label(np.concatenate([free, free[:, :, :1]], axis=2))
+    seam = labels[:, :, 0], labels[:, :, -1]
+    pairs = {(int(a), int(b)) for a, b in zip(seam[0].ravel(), seam[1].ravel()) if a and b}
+    below = set(np.unique(labels[:, xs < 0.5 - wall][labels[:, xs < 0.5 - wall] > 0]).tolist())
+    above = set(np.unique(labels[:, xs > 0.5 + wall][labels[:, xs > 0.5 + wall] > 0]).tolist())
+    # close the seam merges transitively
+    parent: dict[int, int] = {}
+
+    def find(a: int) -> int:
+        while parent.get(a, a) != a:
+            a = parent.get(a, a)
+        return a
+
+    for a, b in pairs:
+        parent[find(a)] = find(b)
+    connected = bool({find(a) for a in below} & {find(b) for b in above})
+    return connected, float(free.mean()), time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--gaps", default="0.03,0.04,0.05,0.055,0.06,0.07")
+    ap.add_argument("--wall", type=float, default=0.025)
+    ap.add_argument("--step", type=float, default=0.002)
+    args = ap.parse_args()
+    print(f"wall {args.wall}, position step {args.step}, 1 degree in theta")
+    for gap in [float(g) for g in args.gaps.split(",")]:
+        for margin in (True, False):
+            ok, frac, sec = passable(gap, args.wall, args.step, margin)
+            robot = "checked (discs + sweep margin)" if margin else "bare covering discs"
+            print(f"gap {gap:.3f}  {robot:31s} passable={ok!s:5s}  free {frac:.3f}  ({sec:.1f} s)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,121 @@
+"""Compiled disc-against-oriented-rectangle tests (numba).
+
+A wall is a rectangle with centre ``c``, unit direction ``u`` (along its length),
+half-length ``a`` and half-thickness ``b``. A point ``p`` has local coordinates
+``s = (p - c) . u`` and ``t = (p - c) . u_perp``; its distance to the rectangle is
+``hypot(max(|s| - a, 0), max(|t| - b, 0))`` outside and
+``-min(a - |s|, b - |t|)`` inside, both exact. A disc of radius ``r`` meets the closed
+rectangle iff that signed distance is ``<= r``.
+
+Each query point looks up its cell of a coarse bucket grid and tests only the walls
+listed there (CSR arrays ``starts``, ``walls``): walls whose distance from the cell is
+within the radius the grid was built for. Like the box kernels, the loop exits at a
+disc's first hit and allocates nothing.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def signed_distances(points: np.ndarray, centers: np.ndarray, dirs: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Exact signed distance from each point to the union of the walls (``inf`` with none)."""
+    n = points.shape[0]
+    out = np.full(n, np.inf)
+    for i in range(n):
+        best = np.inf
+        for j in range(centers.shape[0]):
+            dx = points[i, 0] - centers[j, 0]
+            dy = points[i, 1] - centers[j, 1]
+            s = abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0]
+            t = abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1]
+            if s > 0.0 or t > 0.0:
+                gs = max(s, 0.0)
+                gt = max(t, 0.0)
+                d = np.sqrt(gs * gs + gt * gt)
+            else:
+                d = max(s, t)
+            best = min(best, d)
+        out[i] = best
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def discs_hit_walls(points: np.ndarray, radius: float, centers: np.ndarray, dirs: np.ndarray, half: np.ndarray,
+                    bounds: np.ndarray, cells: int, starts: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """``True`` where a disc of ``radius`` at ``points[i]`` meets a wall or leaves ``bounds``.
+
+    ``starts``/``walls`` list, per bucket cell (row-major, ``cells`` per axis), the
+    walls within ``radius`` of the cell.
+    """
+    n = points.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    r2 = radius * radius
+    sx = cells / (bounds[0, 1] - bounds[0, 0])
+    sy = cells / (bounds[1, 1] - bounds[1, 0])
+    for i in range(n):
+        x = points[i, 0]
+        y = points[i, 1]
+        if (x < bounds[0, 0] + radius or x > bounds[0, 1] - radius
+                or y < bounds[1, 0] + radius or y > bounds[1, 1] - radius):
+            out[i] = True
+            continue
+        cx = min(max(int((x - bounds[0, 0]) * sx), 0), cells - 1)
+        cy = min(max(int((y - bounds[1, 0]) * sy), 0), cells - 1)
+        cell = cx * cells + cy
+        for k in range(starts[cell], starts[cell + 1]):
+            j = walls[k]
+            dx = x - centers[j, 0]
+            dy = y - centers[j, 1]
+            gs = abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0]
+            gt = abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1]
+            gs = max(gs, 0.0)
+            gt = max(gt, 0.0)
+            if gs * gs + gt * gt <= r2:
+                out[i] = True
+                break
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def planar_bodies_hit_walls(poses: np.ndarray, body: np.ndarray, radius: float, centers: np.ndarray,
+                            dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray, cells: int,
+                            starts: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """``True`` where a rigid body of equal discs (body-frame centres ``body[S, 2]``) at
+    pose ``poses[i] = (x, y, theta)`` meets a wall or leaves ``bounds``: the discs are
+    placed inside the loop and a pose stops at its first hit, so nothing is allocated
+    per disc."""
+    n = poses.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    r2 = radius * radius
+    sx = cells / (bounds[0, 1] - bounds[0, 0])
+    sy = cells / (bounds[1, 1] - bounds[1, 0])
+    for i in range(n):
+        c = np.cos(poses[i, 2])
+        s = np.sin(poses[i, 2])
+        for b in range(body.shape[0]):
+            x = poses[i, 0] + c * body[b, 0] - s * body[b, 1]
+            y = poses[i, 1] + s * body[b, 0] + c * body[b, 1]
+            if (x < bounds[0, 0] + radius or x > bounds[0, 1] - radius
+                    or y < bounds[1, 0] + radius or y > bounds[1, 1] - radius):
+                out[i] = True
+                break
+            cx = min(max(int((x - bounds[0, 0]) * sx), 0), cells - 1)
+            cy = min(max(int((y - bounds[1, 0]) * sy), 0), cells - 1)
+            cell = cx * cells + cy
+            hit = False
+            for k in range(starts[cell], starts[cell + 1]):
+                j = walls[k]
+                dx = x - centers[j, 0]
+                dy = y - centers[j, 1]
+                gs = max(abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0], 0.0)
+                gt = max(abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1], 0.0)
+                if gs * gs + gt * gt <= r2:
+                    hit = True
+                    break
+            if hit:
+                out[i] = True
+                break
+    return out

@@ -1,0 +1,248 @@
+"""Worlds of oriented rectangular walls in the plane, checked exactly.
+
+Walls at any angle (the borders of a Voronoi diagram) cannot be axis-aligned boxes, and
+a grid would blur the passages a robot has to fit through, so a :class:`WallWorld`
+holds each wall exactly: centre, angle, half-length and half-thickness. Signed
+distances are exact (:mod:`cprm.worlds.wall_kernels`); disc queries, which rigid bodies
+made of discs reduce to, test only the walls listed in their cell of a coarse bucket
+grid built once per disc radius.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cprm.errors import CprmInputError
+from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
+from cprm.worlds.box import Query
+from cprm.worlds.grid import GridWorld
+from cprm.worlds.wall_kernels import discs_hit_walls, planar_bodies_hit_walls, signed_distances
+
+
+@dataclass
+class WallPassage:
+    """A gap cut in a wall: centred at ``centre``, ``gap`` wide along the wall's unit
+    direction ``along``, through a wall ``thickness`` thick (crossed along the normal)."""
+
+    centre: FloatArray
+    along: FloatArray
+    gap: float
+    thickness: float
+
+    def __post_init__(self) -> None:
+        self.centre = np.asarray(self.centre, dtype=np.float64)
+        self.along = np.asarray(self.along, dtype=np.float64)
+
+    @property
+    def width(self) -> float:
+        return float(self.gap)
+
+    @property
+    def depth(self) -> float:
+        return float(self.thickness)
+
+    def local(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Coordinates along the wall and along its normal, from the gap's centre."""
+        d = points - self.centre
+        return d @ self.along, d @ np.array([-self.along[1], self.along[0]])
+
+    def distance(self, points: FloatArray) -> FloatArray:
+        """Euclidean distance from each point to the slot (0 inside it)."""
+        s, t = self.local(points)
+        gs = np.maximum(np.abs(s) - self.gap / 2, 0.0)
+        gt = np.maximum(np.abs(t) - self.thickness / 2, 0.0)
+        return np.hypot(gs, gt)
+
+
+@dataclass(eq=False)
+class WallWorld(World):
+    """Oriented rectangles inside axis-aligned 2D ``bounds``.
+
+    Wall ``k`` has centre ``centers[k]``, angle ``angles[k]`` (of its length axis, in
+    radians), half-length ``half[k, 0]`` and half-thickness ``half[k, 1]``. ``sites`` and
+    ``links`` record a Voronoi generator's regions (a point lies in the region of its
+    nearest site) and which pairs of regions a passage joins; ``queries`` hold full
+    poses for the robot the world was made for.
+    """
+
+    bounds: FloatArray
+    centers: FloatArray
+    angles: FloatArray
+    half: FloatArray
+    family: str | None = None
+    seed: int | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    queries: list[Query] = field(default_factory=list)
+    passages: list[WallPassage] = field(default_factory=list)
+    sites: FloatArray | None = None
+    links: NDArray[np.intp] | None = None
+    #: Bucket-grid cells per axis.
+    bucket_cells: int = 32
+    #: Worlds with walls have no exact vector; learned models use the local grid.
+    exact: None = None
+
+    def __post_init__(self) -> None:
+        self.bounds = check_bounds(self.bounds)
+        if self.dim != 2:
+            raise CprmInputError(f"wall worlds are 2D, got bounds for {self.dim} axes")
+        centers, angles, half = (np.asarray(a, dtype=np.float64) for a in (self.centers, self.angles, self.half))
+        w = len(centers) if centers.ndim else -1
+        if (centers.shape not in ((w, 2), (0,)) or angles.shape not in ((w,), (0,))
+                or half.shape not in ((w, 2), (0,)) or w < 0 or (w > 0 and 0 in (angles.size, half.size))):
+            raise CprmInputError(f"walls need centers[W, 2], angles[W] and half[W, 2]; got shapes {centers.shape}, "
+                                 f"{angles.shape} and {half.shape}")
+        self.centers = np.ascontiguousarray(centers.reshape(-1, 2))
+        self.angles = np.ascontiguousarray(angles.reshape(-1))
+        self.half = np.ascontiguousarray(half.reshape(-1, 2))
+        if self.angles.shape != (w,) or self.half.shape != (w, 2):
+            raise CprmInputError(f"walls need centers[W, 2], angles[W] and half[W, 2]; got {w} centres, "
+                                 f"{self.angles.size} angles and {self.half.size} half-sizes")
+        finite = np.isfinite(self.centers).all(1) & np.isfinite(self.angles) & np.isfinite(self.half).all(1)
+        bad = ~finite | np.any(self.half <= 0, axis=1)
+        if np.any(bad):
+            k = int(np.flatnonzero(bad)[0])
+            raise CprmInputError(f"wall {k} needs a finite centre and angle and positive half-sizes, got centre "
+                                 f"{self.centers[k].tolist()}, angle {self.angles[k]}, half {self.half[k].tolist()}")
+        self.dirs = np.ascontiguousarray(np.column_stack([np.cos(self.angles), np.sin(self.angles)]))
+        if self.sites is not None:
+            self.sites = np.asarray(self.sites, dtype=np.float64).reshape(-1, 2)
+        if self.links is not None:
+            self.links = np.asarray(self.links, dtype=np.intp).reshape(-1, 2)
+        self._buckets: dict[float, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
+
+    @property
+    def n_walls(self) -> int:
+        return int(self.centers.shape[0])
+
+    def corners(self) -> FloatArray:
+        """Each wall's four corners, ``float[W, 4, 2]`` (counter-clockwise)."""
+        u = self.dirs * self.half[:, :1]
+        v = np.column_stack([-self.dirs[:, 1], self.dirs[:, 0]]) * self.half[:, 1:]
+        signs = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=np.float64)
+        return self.centers[:, None, :] + signs[None, :, :1] * u[:, None, :] + signs[None, :, 1:] * v[:, None, :]
+
+    # -- exact distances -----------------------------------------------------------
+    def signed_distance(self, points: FloatArray) -> FloatArray:
+        """Exact signed distance to the nearest wall (negative inside one); the bounds
+        are not walls here (:meth:`free_radius` includes them)."""
+        p = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        if self.n_walls == 0:
+            return np.full(len(p), np.inf)
+        return signed_distances(p, self.centers, self.dirs, self.half)
+
+    def free_radius(self, points: FloatArray) -> FloatArray:
+        """Radius of the largest free disc centred at each point: the distance field of
+        disc robots (a disc of radius ``r`` is free iff this exceeds ``r``; walls and
+        bounds are closed)."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        to_bounds = np.minimum(p - self.bounds[:, 0], self.bounds[:, 1] - p).min(axis=1)
+        return np.minimum(self.signed_distance(p), to_bounds)
+
+    def _bucket(self, radius: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Per bucket cell, the walls a disc of ``radius`` centred in the cell may touch."""
+        key = float(radius)
+        if key not in self._buckets:
+            g = self.bucket_cells
+            size = (self.bounds[:, 1] - self.bounds[:, 0]) / g
+            axes = [self.bounds[k, 0] + size[k] * (np.arange(g) + 0.5) for k in range(2)]
+            centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+            reach = radius + 0.5 * float(np.hypot(*size)) * (1 + 1e-9) + 1e-12
+            rows, cols = [], []
+            for j in range(self.n_walls):
+                d = signed_distances(centres, self.centers[j : j + 1], self.dirs[j : j + 1], self.half[j : j + 1])
+                hit = np.flatnonzero(d <= reach)
+                rows.append(hit)
+                cols.append(np.full(hit.size, j))
+            cell = np.concatenate(rows) if rows else np.zeros(0, dtype=np.int64)
+            wall = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
+            order = np.argsort(cell, kind="stable")
+            starts = np.searchsorted(cell[order], np.arange(g * g + 1)).astype(np.int64)
+            self._buckets[key] = (starts, wall[order].astype(np.int64))
+        return self._buckets[key]
+
+    def prepare(self, radii: list[float]) -> None:
+        for r in radii:
+            self._bucket(r)
+
+    def clear_caches(self) -> None:
+        self._buckets.clear()
+
+    def spheres_collide(self, centers: FloatArray, radius: float) -> BoolArray:
+        c = np.asarray(centers, dtype=np.float64)
+        flat = np.ascontiguousarray(c.reshape(-1, 2))
+        starts, walls = self._bucket(radius)
+        hit = discs_hit_walls(flat, float(radius), self.centers, self.dirs, self.half, self.bounds,
+                              self.bucket_cells, starts, walls)
+        return hit.reshape(c.shape[:-1])
+
+    def planar_bodies_collide(self, poses: FloatArray, body: FloatArray, radius: float) -> BoolArray:
+        """``True`` where equal discs of ``radius`` at body-frame centres ``body[S, 2]``,
+        placed at SE(2) poses ``(x, y, theta)``, meet a wall or leave the bounds (one
+        compiled pass; the same answer as placing the discs and calling
+        :meth:`spheres_collide`)."""
+        starts, walls = self._bucket(radius)
+        return planar_bodies_hit_walls(np.ascontiguousarray(poses, dtype=np.float64), np.ascontiguousarray(body),
+                                       float(radius), self.centers, self.dirs, self.half, self.bounds,
+                                       self.bucket_cells, starts, walls)
+
+    # -- grids ---------------------------------------------------------------------
+    def occupancy(self, cells_per_axis: int | tuple[int, ...]) -> NDArray[np.bool_]:
+        """Cells whose centre lies in a wall (closed), the rule box worlds use."""
+        shape = (cells_per_axis,) * 2 if isinstance(cells_per_axis, int) else tuple(cells_per_axis)
+        if len(shape) != 2 or min(shape) < 1:
+            raise CprmInputError(f"rasterize needs 2 positive cell counts, got {shape}")
+        ext = self.bounds[:, 1] - self.bounds[:, 0]
+        res = ext / np.array(shape)
+        if not np.allclose(res, res[0], rtol=1e-9):
+            raise CprmInputError(f"cells must be square: extents {ext.tolist()} over {shape} give sizes {res.tolist()}")
+        axes = [self.bounds[k, 0] + res[k] * (np.arange(shape[k]) + 0.5) for k in range(2)]
+        centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+        return (self.signed_distance(centres) <= 0.0).reshape(shape)
+
+    def rasterize(self, cells_per_axis: int | tuple[int, ...]) -> GridWorld:
+        """An occupancy grid of this world (the network's input), by :meth:`occupancy`."""
+        occupied = self.occupancy(cells_per_axis)
+        resolution = float((self.bounds[0, 1] - self.bounds[0, 0]) / occupied.shape[0])
+        return GridWorld(np.where(occupied, 100, 0), resolution, self.bounds[:, 0])
+
+    # -- regions -------------------------------------------------------------------
+    def region_of(self, points: FloatArray) -> NDArray[np.intp]:
+        """The Voronoi region (nearest site) of each point."""
+        if self.sites is None:
+            raise CprmInputError("this wall world records no Voronoi sites, so it has no regions")
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        d = np.linalg.norm(p[:, None, :] - self.sites[None, :, :], axis=2)
+        return np.argmin(d, axis=1)
+
+    def region_hops(self) -> NDArray[np.int64]:
+        """Borders crossed between every pair of regions, through passages (``-1`` if
+        none joins them)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import shortest_path
+
+        if self.sites is None or self.links is None:
+            raise CprmInputError("this wall world records no Voronoi regions")
+        s = len(self.sites)
+        a = coo_matrix((np.ones(len(self.links)), (self.links[:, 0], self.links[:, 1])), shape=(s, s)).tocsr()
+        hops = shortest_path(a, directed=False, unweighted=True)
+        return np.where(np.isinf(hops), -1, hops).astype(np.int64)
+
+    def __repr__(self) -> str:
+        return f"WallWorld(family={self.family!r}, seed={self.seed}, walls={self.n_walls}, bounds={self.bounds.tolist()})"
+
+
+def wall_from_segment(p: FloatArray, q: FloatArray, thickness: float,
+                      extend: float = 0.0) -> tuple[FloatArray, float, FloatArray]:
+    """Centre, angle and half-sizes of the wall along segment ``p -> q`` (each end
+    pushed out by ``extend``)."""
+    p, q = np.asarray(p, dtype=np.float64), np.asarray(q, dtype=np.float64)
+    d = q - p
+    length = float(np.hypot(*d))
+    if not length > 0:
+        raise CprmInputError(f"a wall needs two distinct end points, got {p.tolist()} twice")
+    return (p + q) / 2, math.atan2(d[1], d[0]), np.array([length / 2 + extend, thickness / 2])
