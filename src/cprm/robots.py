@@ -79,7 +79,8 @@ class RigidBody:
             """Centres covering the strip from ``start`` to ``stop`` along an arm."""
             span = max(stop - start - reach, 0.0)
             count = int(math.ceil(span / reach - 1e-9)) + 1
-            return start + reach / 2 + np.linspace(0.0, span, count)
+            last = stop - reach / 2  # a strip shorter than one reach gets one disc flush with its tip
+            return np.linspace(min(start + reach / 2, last), last, count)
 
         xs, ys = strip(-h, arm - h), strip(h, arm - h)  # the y arm starts past the corner square
         centers = np.vstack([np.column_stack([xs, np.zeros_like(xs)]), np.column_stack([np.zeros_like(ys), ys])])

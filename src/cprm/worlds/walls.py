@@ -137,8 +137,9 @@ class WallWorld(World):
 
     def free_radius(self, points: FloatArray) -> FloatArray:
         """Radius of the largest free disc centred at each point: the distance field of
-        disc robots (a disc of radius ``r`` is free iff this exceeds ``r``; walls and
-        bounds are closed)."""
+        disc robots (a disc of radius ``r`` is free iff this exceeds ``r``; at equality
+        it touches a wall, a hit, or the bounds, which :meth:`spheres_collide` allows
+        as box worlds do)."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         to_bounds = np.minimum(p - self.bounds[:, 0], self.bounds[:, 1] - p).min(axis=1)
         return np.minimum(self.signed_distance(p), to_bounds)
