@@ -48,3 +48,20 @@ def test_shipped_model_beats_the_baselines(name: str, held_out: dict[str, Path])
     # The floor separates: the same architecture untrained fails it.
     untrained = evaluate(CriticalityModel.untrained(model.preset, seed=3), worlds)[0]
     assert untrained.precision_at_k < FLOOR[name]
+
+
+def test_shipped_se2_model_ranks_held_out_l_robot_states(tmp_path: Path) -> None:
+    """voronoi2d-se2 on three freshly labelled worlds of its training distribution (seed 7,
+    smaller roadmaps than training's): there half the states are critical, so random
+    precision@k is near 0.5; the model scores about 0.65 and AUC 0.71 (untrained: 0.53)."""
+    model = load_model("voronoi2d-se2")
+    assert model.robot == "l-shape" and model.spec.orientation == "se2"
+    job = LabelJob(family="voronoi2d", params=model.preset.dataset.params, worlds=3, n=2000, roots=500, seed=7,
+                   robot="l-shape", shard_size=3)
+    run_label_job(job, tmp_path / "data", workers=1, progress=False)
+    worlds = held_out_worlds(tmp_path / "data")
+    ours, nearest, rand = evaluate(model, worlds)
+    assert ours.precision_at_k > max(nearest.precision_at_k, rand.precision_at_k) + 0.08
+    assert ours.auc > rand.auc + 0.12
+    untrained = evaluate(CriticalityModel.untrained(model.preset, seed=3), worlds)[0]
+    assert untrained.auc < ours.auc - 0.1
