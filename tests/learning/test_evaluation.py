@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cprm.learning.evaluation import auc, box_distance, evaluate, held_out_worlds, precision_at_k
+from cprm.learning.evaluation import auc, evaluate, held_out_worlds, obstacle_distance, precision_at_k
+from cprm.worlds.walls import WallWorld
 from cprm.worlds import BoxWorld
 
 #: One wall x in [0.45, 0.55] with a gap y in (0.4, 0.6), in the unit square.
@@ -22,8 +23,12 @@ def test_ranking_metrics_known_answers() -> None:
     assert precision_at_k(pred, crit, 2) == 0.5
     # Critical ranks (1-based among 5): 5 and 3; AUC = (5 + 3 - 3) / (2 * 3) = 5/6.
     assert auc(pred, crit) == pytest.approx(5 / 6)
-    d = box_distance(WALL, np.array([[0.5, 0.5], [0.3, 0.2], [0.5, 0.1]]))
+    d = obstacle_distance(WALL, np.array([[0.5, 0.5], [0.3, 0.2], [0.5, 0.1]]))
     np.testing.assert_allclose(d, [0.1, 0.15, 0.0])
+    # Wall worlds, from SE(2) states (the heading is ignored): a wall [0.3, 0.7] x [0.45, 0.55].
+    walls = WallWorld(np.array([[0.0, 1.0], [0.0, 1.0]]), centers=[[0.5, 0.5]], angles=[0.0], half=[[0.2, 0.05]])
+    d = obstacle_distance(walls, np.array([[0.5, 0.7, 1.0], [0.9, 0.5, -2.0], [0.5, 0.5, 0.0]]))
+    np.testing.assert_allclose(d, [0.15, 0.2, 0.0])
 
 def test_undefined_metrics_become_null_in_json() -> None:
     from cprm.learning.evaluation import RankingScores
