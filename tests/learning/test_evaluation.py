@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from cprm.learning.evaluation import auc, evaluate, held_out_worlds, obstacle_distance, precision_at_k
-from cprm.worlds.walls import WallWorld
 from cprm.worlds import BoxWorld
+from cprm.worlds.walls import WallWorld
 
 #: One wall x in [0.45, 0.55] with a gap y in (0.4, 0.6), in the unit square.
 WALL = BoxWorld(np.array([[0.0, 1.0], [0.0, 1.0]]), np.array([[0.45, 0.0], [0.45, 0.6]]), np.array([[0.55, 0.4], [0.55, 1.0]]))
