@@ -73,3 +73,17 @@ def test_world_generate_stores_an_l_query_and_show_draws_it(tmp_path: Path, caps
     assert hops[world.region_of(q.start[:2])[0], world.region_of(q.goal[:2])[0]] >= min(3, hops.max())
     code, _, err = run(["world", "show", out, "--out", tmp_path / "v.png"], capsys)
     assert code == 0, err
+
+
+def test_label_command_labels_l_robot_roadmaps(tmp_path: Path, capsys) -> None:
+    from cprm.labels.store import load_labelled_world, read_manifest
+
+    out = tmp_path / "ds"
+    code, stdout, err = run(["label", "--family", "voronoi2d", "--robot", "l-shape", "--worlds", "1", "--n", "150",
+                             "--roots", "30", "--workers", "1", "--out", out], capsys)
+    assert code == 0, err
+    assert read_manifest(out)["config"]["robot"] == "l-shape"
+    lw = load_labelled_world(out, 0)
+    assert isinstance(lw.world, WallWorld) and lw.states.shape == (150, 3)
+    checker = CollisionChecker.for_robot(lw.world, "l-shape")
+    assert checker.check_states(lw.states).all()  # the roadmap's states are free poses of the L

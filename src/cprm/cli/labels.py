@@ -10,6 +10,7 @@ import click
 from cprm.cli.app import command, gamma_multiplier_option, plural, resolution_option
 from cprm.errors import CprmInputError
 from cprm.io import check_figure_path
+from cprm.robots import ROBOTS
 from cprm.worlds.families import FAMILIES, parse_param_strings
 
 
@@ -25,6 +26,8 @@ from cprm.worlds.families import FAMILIES, parse_param_strings
               help="Plain betweenness, without the smoothing rule.")
 @gamma_multiplier_option
 @resolution_option
+@click.option("--robot", type=click.Choice(ROBOTS), default="point", show_default=True,
+              help="The robot whose roadmaps are labelled (l-shape: SE(2) states x,y,theta).")
 @click.option("--shard-size", type=int, default=50, show_default=True, help="Worlds per shard.")
 @click.option("--grid-cells", type=int, default=None, help="Grid cells per axis (default 100 in 2D, 36 in 3D).")
 @click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)
@@ -32,7 +35,7 @@ from cprm.worlds.families import FAMILIES, parse_param_strings
 @click.option("--ray-address", type=str, default=None, help="Connect to this Ray cluster instead of starting one.")
 @click.option("--out", required=True, type=click.Path(file_okay=False))
 def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | None, n: int, roots: int | None,
-          seed: int, smoothing: bool, gamma_multiplier: float, resolution: float | None, shard_size: int,
+          seed: int, smoothing: bool, gamma_multiplier: float, resolution: float | None, robot: str, shard_size: int,
           grid_cells: int | None, executor: str, workers: int | None, ray_address: str | None, out: str) -> None:
     """Build and label PRMs on many worlds into a sharded, resumable dataset."""
     from cprm.labels.job import LabelJob, world_files_job
@@ -41,6 +44,7 @@ def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | 
     fields: dict[str, Any] = dict(
         n=n, roots=roots, seed=seed, smoothing=smoothing,
         gamma_multiplier=gamma_multiplier, resolution=resolution, shard_size=shard_size, grid_cells=grid_cells,
+        robot=robot,
     )
     if workers is not None and workers < 1:
         raise CprmInputError(f"workers must be >= 1, got {workers}", field="workers")
