@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from cprm.errors import CprmInputError
+from cprm.learning.features import state_width
 from cprm.learning.model import CriticalityModel, load_model, shipped_models
 from cprm.learning.preset import load_preset
 from cprm.worlds import BoxWorld, generate_world
@@ -75,7 +76,7 @@ def test_shipped_models_load_and_predict() -> None:
         # A shipped model was trained from the shipped preset of its name (retrain after editing one).
         assert model.preset.to_dict() == load_preset(name).to_dict()
         world = generate_world(model.preset.family, seed=123)
-        x = np.random.default_rng(0).random((20, model.spec.dim))
+        x = np.random.default_rng(0).random((20, state_width(model.spec)))  # SE(2) models take (x, y, θ)
         pred = model.predict(world, x)
         assert pred.shape == (20,) and np.all(pred >= 0) and np.all(np.isfinite(pred))
 
