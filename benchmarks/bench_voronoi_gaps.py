@@ -4,7 +4,7 @@ One straight wall of the given thickness crosses a 0.5 × 0.5 box with one gap i
 middle. Every cell of an (x, y, θ) grid over the box (``--step`` in position, one
 degree in θ, θ periodic) is tested with the collision checker's own state test, so
 the robot is the one the planners check: the L's covering discs grown by the sweep
-margin of the default resolution, and, with ``--exact``, the bare discs. The gap is
+margin at the resolution of unit-square worlds, and the bare discs. The gap is
 passable when a free cell below the wall and one above it lie in the same
 6-connected component (``scipy.ndimage.label``). A discretized C-space can close
 passages narrower than a cell or bridge ones thinner than a cell, so the step is
@@ -22,10 +22,11 @@ import numpy as np
 from scipy import ndimage
 
 import harness  # noqa: F401  (one BLAS thread; import before numpy)
-from cprm.collision import CollisionChecker
+from cprm.collision import DEFAULT_RESOLUTION_FRACTION, CollisionChecker, CollisionConfig
 from cprm.worlds.walls import WallWorld
 
 LO, HI = 0.25, 0.75
+UNIT_RESOLUTION = DEFAULT_RESOLUTION_FRACTION  # of a unit-square world's side
 
 
 def gap_world(gap: float, wall: float) -> WallWorld:
@@ -37,7 +38,8 @@ def gap_world(gap: float, wall: float) -> WallWorld:
 
 def passable(gap: float, wall: float, step: float, margin: bool) -> tuple[bool, float, float]:
     """(connected, free fraction, seconds) for one gap."""
-    checker = CollisionChecker.for_robot(gap_world(gap, wall), "l-shape")
+    # The resolution of unit-square worlds (the box here is smaller, so its default is finer).
+    checker = CollisionChecker.for_robot(gap_world(gap, wall), "l-shape", CollisionConfig(resolution=UNIT_RESOLUTION))
     xs = np.arange(LO + step / 2, HI, step)
     th = np.deg2rad(np.arange(-180, 180, 1.0))
     free = np.zeros((len(xs), len(xs), len(th)), dtype=bool)
@@ -73,7 +75,9 @@ def main() -> None:
     ap.add_argument("--wall", type=float, default=0.025)
     ap.add_argument("--step", type=float, default=0.002)
     args = ap.parse_args()
-    print(f"wall {args.wall}, position step {args.step}, 1 degree in theta")
+    margin = CollisionChecker.for_robot(gap_world(0.05, args.wall), "l-shape",
+                                        CollisionConfig(resolution=UNIT_RESOLUTION)).sweep_margin
+    print(f"wall {args.wall}, position step {args.step}, 1 degree in theta, sweep margin {margin:.4f}")
     for gap in [float(g) for g in args.gaps.split(",")]:
         for margin in (True, False):
             ok, frac, sec = passable(gap, args.wall, args.step, margin)

@@ -16,13 +16,13 @@ Defaults (``VoronoiParams``) are sized for the L-shaped robot of
 :meth:`cprm.robots.RigidBody.l_shape` (arms 0.12 long, 0.02 wide). Any gap below the
 arm length makes the L line an arm up with it and turn its corner through the slot.
 ``benchmarks/bench_voronoi_gaps.py`` measures which gaps the robot can cross in a
-discretized C-space: in a 0.025 wall, 0.04 is closed even to the bare covering discs
-and 0.05 is about the smallest the checked robot (discs grown by the sweep margin)
-crosses. The default gap is 0.07, wider than the paper-sized 0.05-0.06 the SE(2) issue
-suggested, because the checked L is about 35% wider than the true one (disc overreach
-plus sweep margin): at 0.06 a uniform roadmap of 12,000 states bridged only 11-20% of
-the passages, so the uniform baseline would need budgets beyond this machine's
-benchmark time.
+discretized C-space: in a 0.025 wall, 0.04 is closed even to the bare covering discs,
+and 0.05 is open to them but not to the checked robot (discs grown by the sweep margin),
+which crosses 0.055. The default gap is 0.07, wider than the paper-sized 0.05-0.06
+the SE(2) issue suggested, because the checked L's arms are 0.030 wide, not 0.02 (disc
+overreach plus sweep margin), and at 0.06 uniform roadmaps of 12,000 states bridged
+too few passages for the uniform baseline to reach 90% in this machine's benchmark
+time.
 """
 
 from __future__ import annotations
