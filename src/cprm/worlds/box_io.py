@@ -38,6 +38,19 @@ VERSION = 1
 _KEYS = {"format", "version", "bounds", "boxes", "family", "seed", "params", "exact", "queries", "passages"}
 
 
+def origin_fields(world: Any) -> dict[str, Any]:
+    """The optional ``family``, ``seed`` and ``params`` of a generated world (the writer's
+    side of :func:`check_common`)."""
+    out: dict[str, Any] = {}
+    if world.family is not None:
+        out["family"] = world.family
+    if world.seed is not None:
+        out["seed"] = int(world.seed)
+    if world.params:
+        out["params"] = dict(world.params)
+    return out
+
+
 def box_world_to_dict(world: BoxWorld) -> dict[str, Any]:
     """The JSON-ready dict for ``world``."""
     out: dict[str, Any] = {
@@ -45,13 +58,8 @@ def box_world_to_dict(world: BoxWorld) -> dict[str, Any]:
         "version": VERSION,
         "bounds": world.bounds.tolist(),
         "boxes": [{"min": lo.tolist(), "max": hi.tolist()} for lo, hi in zip(world.mins, world.maxs)],
+        **origin_fields(world),
     }
-    if world.family is not None:
-        out["family"] = world.family
-    if world.seed is not None:
-        out["seed"] = int(world.seed)
-    if world.params:
-        out["params"] = dict(world.params)
     if world.exact is not None:
         out["exact"] = world.exact.tolist()
     if world.queries:

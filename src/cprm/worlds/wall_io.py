@@ -33,7 +33,7 @@ import numpy as np
 from cprm.errors import CprmInputError
 from cprm.io import atomic_write_text
 from cprm.worlds.box import Query
-from cprm.worlds.box_io import check_common, vector
+from cprm.worlds.box_io import check_common, origin_fields, vector
 from cprm.worlds.walls import WallPassage, WallWorld
 
 FORMAT = "cprm-wall-world"
@@ -51,13 +51,8 @@ def wall_world_to_dict(world: WallWorld) -> dict[str, Any]:
         "bounds": world.bounds.tolist(),
         "walls": [{"center": c.tolist(), "angle": float(a), "length": float(2 * h[0]), "thickness": float(2 * h[1])}
                   for c, a, h in zip(world.centers, world.angles, world.half)],
+        **origin_fields(world),
     }
-    if world.family is not None:
-        out["family"] = world.family
-    if world.seed is not None:
-        out["seed"] = int(world.seed)
-    if world.params:
-        out["params"] = dict(world.params)
     if world.queries:
         out["queries"] = [{"start": q.start.tolist(), "goal": q.goal.tolist()} for q in world.queries]
     if world.passages:
