@@ -20,6 +20,8 @@ import time
 
 import numpy as np
 from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 import harness  # noqa: F401  (one BLAS thread; import before numpy)
 from cprm.collision import DEFAULT_RESOLUTION_FRACTION, CollisionChecker, CollisionConfig
@@ -38,35 +40,28 @@ def gap_world(gap: float, wall: float) -> WallWorld:
 
 def passable(gap: float, wall: float, step: float, margin: bool) -> tuple[bool, float, float]:
     """(connected, free fraction, seconds) for one gap."""
-    # The resolution of unit-square worlds (the box here is smaller, so its default is finer).
-    checker = CollisionChecker.for_robot(gap_world(gap, wall), "l-shape", CollisionConfig(resolution=UNIT_RESOLUTION))
+    # The resolution of unit-square worlds (the box here is smaller, so its default is
+    # finer); the discrete sweep has no margin, so its states are the bare discs.
+    config = CollisionConfig(resolution=UNIT_RESOLUTION, sweep="conservative" if margin else "discrete")
+    checker = CollisionChecker.for_robot(gap_world(gap, wall), "l-shape", config)
     xs = np.arange(LO + step / 2, HI, step)
     th = np.deg2rad(np.arange(-180, 180, 1.0))
     free = np.zeros((len(xs), len(xs), len(th)), dtype=bool)
+    g = np.stack(np.meshgrid(xs, th, indexing="ij"), -1).reshape(-1, 2)
     t0 = time.perf_counter()
     for i, x in enumerate(xs):
-        g = np.stack(np.meshgrid(xs, th, indexing="ij"), -1).reshape(-1, 2)
         states = np.column_stack([np.full(len(g), x), g[:, 0], g[:, 1]])
-        ok = checker.check_states(states) if margin else checker._valid(states, 0.0)
-        free[i] = ok.reshape(len(xs), len(th))
-    # theta is periodic: label with a wrapped copy, then merge the seam.
-    labels, _ = ndimage.label(np.concatenate([free, free[:, :, :1]], axis=2))
-    seam = labels[:, :, 0], labels[:, :, -1]
-    pairs = {(int(a), int(b)) for a, b in zip(seam[0].ravel(), seam[1].ravel()) if a and b}
-    below = set(np.unique(labels[:, xs < 0.5 - wall][labels[:, xs < 0.5 - wall] > 0]).tolist())
-    above = set(np.unique(labels[:, xs > 0.5 + wall][labels[:, xs > 0.5 + wall] > 0]).tolist())
-    # close the seam merges transitively
-    parent: dict[int, int] = {}
-
-    def find(a: int) -> int:
-        while parent.get(a, a) != a:
-            a = parent.get(a, a)
-        return a
-
-    for a, b in pairs:
-        parent[find(a)] = find(b)
-    connected = bool({find(a) for a in below} & {find(b) for b in above})
-    return connected, float(free.mean()), time.perf_counter() - t0
+        free[i] = checker.check_states(states).reshape(len(xs), len(th))
+    # theta is periodic: label the cells, then join the components that meet across
+    # the seam between theta = 179 and -180 degrees.
+    labels, count = ndimage.label(free)
+    a, b = labels[:, :, -1].ravel(), labels[:, :, 0].ravel()
+    seam = (a > 0) & (b > 0)
+    graph = coo_matrix((np.ones(int(seam.sum())), (a[seam], b[seam])), shape=(count + 1, count + 1)).tocsr()
+    _, component = connected_components(graph, directed=False)
+    below = component[np.unique(labels[:, xs < 0.5 - wall][labels[:, xs < 0.5 - wall] > 0])]
+    above = component[np.unique(labels[:, xs > 0.5 + wall][labels[:, xs > 0.5 + wall] > 0])]
+    return bool(np.intersect1d(below, above).size), float(free.mean()), time.perf_counter() - t0
 
 
 def main() -> None:

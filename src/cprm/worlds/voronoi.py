@@ -31,6 +31,8 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Voronoi
 
 from cprm.errors import CprmInputError
@@ -111,15 +113,10 @@ def _borders(sites: np.ndarray) -> list[tuple[int, int, np.ndarray, np.ndarray]]
 
 
 def _connected(k: int, links: list[tuple[int, int]]) -> bool:
-    seen, todo = {0}, [0]
-    while todo:
-        v = todo.pop()
-        for a, b in links:
-            for u, w in ((a, b), (b, a)):
-                if u == v and w not in seen:
-                    seen.add(w)
-                    todo.append(w)
-    return len(seen) == k
+    """Whether the passages join all ``k`` regions."""
+    pairs = np.array(links, dtype=np.intp).reshape(-1, 2)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(k, k)).tocsr()
+    return connected_components(graph, directed=False)[0] == 1
 
 
 def _try_world(rng: np.random.Generator, p: VoronoiParams) -> WallWorld | None:
