@@ -157,7 +157,7 @@ def label_world(job: LabelJob, index: int) -> dict[str, Any]:
     except CprmInputError as exc:
         source = job.world_files[index] if job.world_files is not None else f"world {index}"
         raise CprmInputError(f"{source}: {exc}") from None
-    exact = world.exact if getattr(world, "exact", None) is not None else np.zeros(0)
+    exact = world.exact if isinstance(world, BoxWorld) and world.exact is not None else np.zeros(0)
     # Box worlds store their boxes; worlds of other kinds (walls) are regenerated from
     # their family and seed when read back (:func:`cprm.labels.store.world_from_shard`).
     boxes = (world.mins, world.maxs) if isinstance(world, BoxWorld) else (np.zeros((0, world.dim)),) * 2

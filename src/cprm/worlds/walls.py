@@ -83,8 +83,6 @@ class WallWorld(World):
     links: NDArray[np.intp] | None = None
     #: Bucket-grid cells per axis.
     bucket_cells: int = 32
-    #: Worlds with walls have no exact vector; learned models use the local grid.
-    exact: None = None
 
     def __post_init__(self) -> None:
         self.bounds = check_bounds(self.bounds)
