@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from cprm.errors import CprmInputError
 from cprm.robots import RigidBody, robot_for, robot_setup
-from cprm.spaces import BoxSpace, FloatArray, SE2Space, StateSpace, format_state
+from cprm.spaces import BoxSpace, FloatArray, SE2Space, SE3Space, StateSpace, format_state
 from cprm.worlds.base import World
 from cprm.worlds.box import BoxWorld
 from cprm.worlds.grid import GridWorld
@@ -168,6 +168,10 @@ class CollisionChecker:
         #: Equal discs in SE(2) among walls: one compiled pass per batch of poses.
         self._planar = (isinstance(self.world, WallWorld) and isinstance(self.space, SE2Space)
                         and len(self._groups) == 1)
+        #: Equal balls in SE(3) among a few boxes: poses placed and tested (and motions
+        #: interpolated) in one compiled pass.
+        self._rigid3 = (isinstance(self.world, BoxWorld) and isinstance(self.space, SE3Space)
+                        and len(self._groups) == 1 and self.world.n_boxes <= self.world.direct_test_max_boxes)
         self._traced = (self.sweep == "conservative" and isinstance(self.world, GridWorld)
                         and len(self.robot.radii) == 1 and not np.any(self.robot.centers)
                         and self.space.dim == self.space.workspace_dim)
@@ -204,6 +208,9 @@ class CollisionChecker:
         if self._planar:
             assert isinstance(self.world, WallWorld)
             return ~self.world.planar_bodies_collide(states, self.robot.centers, float(self.robot.radii[0]) + margin)
+        if self._rigid3:
+            assert isinstance(self.world, BoxWorld)
+            return ~self.world.rigid_bodies_collide(states, self.robot.centers, float(self.robot.radii[0]) + margin)
         centers = self.robot.world_centers(self.space, states)
         hit = np.zeros(states.shape[0], dtype=bool)
         for radius, idx in self._groups:
@@ -353,10 +360,15 @@ class CollisionChecker:
             inv = None if w <= 16 else 1.0 / segments.take(idx)
             for slots in self._rounds(w):
                 t = slots[None, :] / w if inv is None else np.minimum(slots[None, :] * inv[:, None], 1.0)
-                points = self.space.interpolate(a_k[:, None, :], b_k[:, None, :], t)
                 shape = (len(idx), len(slots))
                 self.stats.motion_states_checked += shape[0] * shape[1]
-                ok = self._valid(points.reshape(-1, points.shape[-1])).reshape(shape).all(axis=1)
+                if self._rigid3:
+                    assert isinstance(self.world, BoxWorld)
+                    ok = ~self.world.rigid_motions_collide(a_k, b_k, np.broadcast_to(t, shape), self.robot.centers,
+                                                           float(self.robot.radii[0]) + self.sweep_margin)
+                else:
+                    points = self.space.interpolate(a_k[:, None, :], b_k[:, None, :], t)
+                    ok = np.asarray(self._valid(points.reshape(-1, points.shape[-1])).reshape(shape).all(axis=1))
                 if not ok.all():
                     alive[idx[~ok]] = False
                     idx, a_k, b_k = idx[ok], a_k[ok], b_k[ok]

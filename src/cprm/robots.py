@@ -13,13 +13,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from cprm.errors import CprmInputError
-from cprm.spaces import BoxSpace, FloatArray, SE2Space, StateSpace
+from cprm.spaces import BoxSpace, FloatArray, SE2Space, SE3Space, StateSpace
 
 #: The L robot of the SE(2) experiment: arm length and width (unit-square worlds), and
 #: how much wider than the arm its covering discs are.
 L_ARM, L_WIDTH, L_COVER = 0.12, 0.02, 1.15
-#: Robots by name: ``point`` (the box space of the world) and ``l-shape`` (SE(2)).
-ROBOTS = ("point", "l-shape")
+#: The I-rod of the SE(3) experiment: length end to end, radius (a capsule), and how
+#: much wider than the rod its covering spheres are.
+ROD_LENGTH, ROD_RADIUS, ROD_COVER = 0.22, 0.015, 1.3
+#: Robots by name: ``point`` (the box space of the world), ``l-shape`` (SE(2)) and
+#: ``rod`` (SE(3)).
+ROBOTS = ("point", "l-shape", "rod")
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,6 +36,10 @@ class RigidBody:
     #: The exact body-frame polygon the balls cover (2D), ``float[V, 2]``, when the body
     #: stands for one (plots draw it; tests check paths against it).
     outline: FloatArray | None = None
+    #: The exact capsule the spheres cover (3D rods): half the length of its segment,
+    #: which runs along the body's x axis, and its radius.
+    axis_half_length: float | None = None
+    capsule_radius: float | None = None
 
     def __post_init__(self) -> None:
         c = np.atleast_2d(np.asarray(self.centers, dtype=np.float64))
@@ -87,6 +95,29 @@ class RigidBody:
         outline = np.array([[-h, -h], [arm - h, -h], [arm - h, h], [h, h], [h, arm - h], [-h, arm - h]])
         return cls(centers, np.full(len(centers), r), "l-shape", outline)
 
+    @classmethod
+    def rod(cls, length: float = ROD_LENGTH, radius: float = ROD_RADIUS, cover: float = ROD_COVER) -> RigidBody:
+        """A capsule ``length`` long end to end and ``radius`` thick, along the body's x
+        axis, its reference point at the centre (so the rod is symmetric end for end).
+
+        Spheres of radius ``cover * radius`` sit on the axis from ``-(length/2 - radius)``
+        to ``+(length/2 - radius)``, spaced so their union covers the cylinder between
+        them (a sphere of radius ``R`` covers a cylinder of radius ``r`` over a length
+        ``2 sqrt(R^2 - r^2)``); the end spheres cover the caps. A free set of spheres
+        means a free capsule.
+        """
+        if not (length > 2 * radius > 0 and math.isfinite(length)):
+            raise CprmInputError(f"robot rod: need length > 2 radius > 0, got length {length} and radius {radius}")
+        if not cover > 1:
+            raise CprmInputError(f"robot rod: cover must exceed 1 (spheres wider than the rod), got {cover}")
+        big = cover * radius
+        reach = 2 * math.sqrt(big * big - radius * radius)
+        half = length / 2 - radius  # the capsule's segment runs over [-half, half]
+        count = int(math.ceil(2 * half / reach - 1e-9)) + 1
+        xs = np.linspace(-half, half, count)
+        centers = np.column_stack([xs, np.zeros_like(xs), np.zeros_like(xs)])
+        return cls(centers, np.full(count, big), "rod", axis_half_length=half, capsule_radius=radius)
+
     @property
     def dim(self) -> int:
         return int(self.centers.shape[1])
@@ -117,7 +148,21 @@ class RigidBody:
         out = {"name": self.name, "centers": self.centers.tolist(), "radii": self.radii.tolist()}
         if self.outline is not None:
             out["outline"] = self.outline.tolist()
+        if self.axis_half_length is not None:
+            out["capsule"] = {"half_length": self.axis_half_length, "radius": self.capsule_radius}
         return out
+
+    def world_axes(self, space: StateSpace, states: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The ends of the capsule's segment placed at each state, two ``float[N, 3]``
+        (rods; plots draw them, tests check paths against the capsule)."""
+        if self.axis_half_length is None:
+            raise CprmInputError(f"robot {self.name} has no capsule axis")
+        rot = space.rotation_matrices(states)
+        if rot is None or rot.shape[-1] != 3:
+            raise CprmInputError(f"robot {self.name} needs an SE(3) space, got {space.name}")
+        ends = np.array([[-self.axis_half_length, 0.0, 0.0], [self.axis_half_length, 0.0, 0.0]])
+        placed = space.position(states)[:, None, :] + np.einsum("nij,vj->nvi", rot, ends)
+        return placed[:, 0], placed[:, 1]
 
     def world_outlines(self, space: StateSpace, states: FloatArray) -> FloatArray:
         """The outline placed at each state, ``float[N, V, 2]`` (2D bodies with one)."""
@@ -143,8 +188,9 @@ def robot_for(space: StateSpace, body: RigidBody | None = None) -> RigidBody:
 def robot_setup(name: str, bounds: FloatArray) -> tuple[StateSpace, RigidBody | None]:
     """The state space and body of the robot called ``name`` in a world with ``bounds``.
 
-    The L's rotation weight is its lever arm: the farthest disc centre from the corner,
-    so a unit of the metric moves no body point much more than a unit of length.
+    A rigid body's rotation weight is its lever arm (the farthest ball centre from the
+    reference point), so a unit of the metric moves no body point much more than a unit
+    of length.
     """
     if name == "point":
         return BoxSpace(bounds), None
@@ -153,4 +199,9 @@ def robot_setup(name: str, bounds: FloatArray) -> tuple[StateSpace, RigidBody | 
         if bounds.shape[0] != 2:
             raise CprmInputError(f"robot l-shape moves in the plane, but the world is {bounds.shape[0]}D")
         return SE2Space(bounds, rotation_weight=round(body.bounding_radius, 3)), body
+    if name == "rod":
+        body = RigidBody.rod()
+        if bounds.shape[0] != 3:
+            raise CprmInputError(f"robot rod moves in 3D (SE(3)), but the world is {bounds.shape[0]}D")
+        return SE3Space(bounds, rotation_weight=round(body.bounding_radius, 3)), body
     raise CprmInputError(f"unknown robot {name!r}; known: {', '.join(ROBOTS)}", field="robot")

@@ -40,6 +40,10 @@ FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
 
 
+#: How far from 1 the norm of a user-given quaternion may be (typed to 3-4 decimals).
+QUATERNION_TOLERANCE = 1e-3
+
+
 def wrap_angle(theta: ArrayLike) -> FloatArray:
     """Wrap angles to ``[-pi, pi)``."""
     return (np.asarray(theta, dtype=np.float64) + math.pi) % TWO_PI - math.pi
@@ -154,7 +158,11 @@ class StateSpace(ABC):
             raise CprmInputError(
                 f"{what} {format_state(arr2[i])} is out of bounds {self.bounds.tolist()}"
             )
+        self._check_rotation(arr2, what)
         return self.normalize(arr2)
+
+    def _check_rotation(self, x: FloatArray, what: str) -> None:  # noqa: B027 - a hook most spaces need not fill
+        """Refuse user-given orientations that are not what the space expects (SE(3))."""
 
     def _sample_positions(self, n: int, rng: np.random.Generator) -> FloatArray:
         lo, hi = self.bounds[:, 0], self.bounds[:, 1]
@@ -343,6 +351,16 @@ class SE3Space(StateSpace):
         q = wa[..., None] * qa + wb[..., None] * qb
         q /= np.linalg.norm(q, axis=-1, keepdims=True)
         return np.concatenate([pos, q], axis=-1)
+
+    def _check_rotation(self, x: FloatArray, what: str) -> None:
+        """A user's quaternion must be unit length to 3 decimals (typed rounding passes;
+        it is then normalised): a wrong one is more likely a mistake than a rotation."""
+        norm = np.linalg.norm(x[:, 3:7], axis=1)
+        bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise CprmInputError(f"{what} {format_state(x[i])}: quaternion (qw, qx, qy, qz) has norm {norm[i]:.4g}, "
+                                 f"not 1; give a unit quaternion")
 
     def volume(self) -> float:
         # SO(3) = S^3 / {+-1}; with the rotation angle as metric S^3 has radius 2, so

@@ -31,7 +31,7 @@ class BenchPreset:
     #: OMPL's time budgets in seconds (ascending).
     ompl_budgets: list[float] = field(default_factory=lambda: [0.1, 1.0])
     stop_at: float = 1.0
-    #: The robot (:data:`cprm.robots.ROBOTS`); ``l-shape`` plans in SE(2).
+    #: The robot (:data:`cprm.robots.ROBOTS`); ``l-shape`` plans in SE(2), ``rod`` in SE(3).
     robot: str = "point"
 
     def __post_init__(self) -> None:

@@ -27,7 +27,8 @@ from cprm.worlds.families import FAMILIES, parse_param_strings
 @gamma_multiplier_option
 @resolution_option
 @click.option("--robot", type=click.Choice(ROBOTS), default="point", show_default=True,
-              help="The robot whose roadmaps are labelled (l-shape: SE(2) states x,y,theta).")
+              help="The robot whose roadmaps are labelled (l-shape: SE(2) states x,y,theta; "
+                   "rod: SE(3) states x,y,z,qw,qx,qy,qz).")
 @click.option("--shard-size", type=int, default=50, show_default=True, help="Worlds per shard.")
 @click.option("--grid-cells", type=int, default=None, help="Grid cells per axis (default 100 in 2D, 36 in 3D).")
 @click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)

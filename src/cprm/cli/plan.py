@@ -38,7 +38,7 @@ def endpoints(world: World, start: str | None, goal: str | None, source: str) ->
 
 
 def make_checker(world: World, robot: str, robot_radius: float | None, collision: CollisionConfig) -> CollisionChecker:
-    """A named robot (``point`` or ``l-shape``), or a disc/sphere robot of
+    """A named robot (``point``, ``l-shape`` or ``rod``), or a disc/sphere robot of
     ``robot_radius`` (obstacles grow by it)."""
     if robot != "point":
         if robot_radius is not None:
@@ -85,8 +85,8 @@ def summary(result: Any, connection: str) -> str:
                  help="Γ: candidates predicted per roadmap sample (default: the model's)."),
     click.option("--time-limit", type=float, default=1.0, show_default=True, help="OMPL planners' time budget (s)."),
     click.option("--robot", type=click.Choice(ROBOTS), default="point", show_default=True,
-                 help="The robot: a point in the world's box, or the L of the SE(2) experiment "
-                      "(states x,y,theta; theta in radians)."),
+                 help="The robot: a point in the world's box, the L of the SE(2) experiment (states x,y,theta; "
+                      "theta in radians), or the rod of the SE(3) one (states x,y,z,qw,qx,qy,qz; a unit quaternion)."),
     click.option("--robot-radius", type=float, default=None,
                  help="A disc robot of this radius (world units) instead of a point: obstacles grow by it."),
 )

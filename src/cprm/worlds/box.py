@@ -18,7 +18,12 @@ from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
 from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
-from cprm.worlds.box_kernels import balls_hit_boxes, segments_hit_boxes
+from cprm.worlds.box_kernels import (
+    balls_hit_boxes,
+    rigid_bodies_hit_boxes,
+    rigid_motions_hit_boxes,
+    segments_hit_boxes,
+)
 from cprm.worlds.grid import GridWorld
 
 _FREE, _BLOCKED, _MIXED = 0, 1, 2
@@ -169,6 +174,22 @@ class BoxWorld(World):
         else:
             hit = self._accelerated_collide(flat, radius) | self.out_of_bounds(flat, radius)
         return hit.reshape(centers.shape[:-1])
+
+    def rigid_bodies_collide(self, poses: FloatArray, body: FloatArray, radius: float) -> BoolArray:
+        """``True`` where equal balls of ``radius`` at body-frame centres ``body[S, 3]``,
+        placed at SE(3) poses ``(x, y, z, qw, qx, qy, qz)``, meet a box or leave the
+        bounds (one compiled pass; the answer of placing the balls and calling
+        :meth:`spheres_collide`)."""
+        return rigid_bodies_hit_boxes(np.ascontiguousarray(poses, dtype=np.float64), np.ascontiguousarray(body),
+                                      float(radius), self.mins, self.maxs, self.bounds)
+
+    def rigid_motions_collide(self, a: FloatArray, b: FloatArray, t: FloatArray, body: FloatArray,
+                              radius: float) -> BoolArray:
+        """``True`` where one of the SE(3) poses at fractions ``t[M, K]`` of motion
+        ``a[m] -> b[m]`` collides as in :meth:`rigid_bodies_collide`, the poses
+        interpolated (slerp) inside the compiled loop."""
+        return rigid_motions_hit_boxes(np.ascontiguousarray(a), np.ascontiguousarray(b), np.ascontiguousarray(t),
+                                       np.ascontiguousarray(body), float(radius), self.mins, self.maxs, self.bounds)
 
     def _accelerated_collide(self, flat: FloatArray, radius: float) -> BoolArray:
         labels, size = self._accel_grid(radius)

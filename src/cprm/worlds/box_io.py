@@ -11,7 +11,8 @@
       "seed": 3,                     # optional: its seed
       "params": {"gap": 0.02},       # optional: its parameters
       "exact": [0.42, 0.31, ...],    # optional: the family's exact representation
-      "queries": [{"start": [...], "goal": [...]}],  # optional: default problems
+      "queries": [{"start": [...], "goal": [...]}],  # optional: default problems (positions,
+                                                     # or in 3D rod poses x, y, z, qw, qx, qy, qz)
       "passages": [{"min": [...], "max": [...], "axis": 0}]  # optional: the narrow passages
     }
 
@@ -171,8 +172,10 @@ def box_world_from_dict(data: Any, source: str = "<dict>") -> BoxWorld:
     for k, q in enumerate(queries_raw):
         if not isinstance(q, dict) or set(q) != {"start", "goal"}:
             raise CprmInputError(f"{source}: field 'queries[{k}]' must have exactly the keys 'start' and 'goal'")
-        start = vector(q["start"], f"{source}: field 'queries[{k}].start'", d)
-        goal = vector(q["goal"], f"{source}: field 'queries[{k}].goal'", d)
+        # A point's position, or in 3D a rod pose (x, y, z, qw, qx, qy, qz).
+        width = d + 4 if d == 3 and isinstance(q["start"], list) and len(q["start"]) == d + 4 else d
+        start = vector(q["start"], f"{source}: field 'queries[{k}].start'", width)
+        goal = vector(q["goal"], f"{source}: field 'queries[{k}].goal'", width)
         queries.append(Query(start, goal))
     passages_raw = data.get("passages", [])
     if not isinstance(passages_raw, list):

@@ -18,6 +18,13 @@ give the same world, so a dataset is reproducible from its manifest alone.
     side ``gap``. The default gap is wider than in 2D (0.05) because the chance of a
     uniform sample landing in a hole scales with its area, not its width. Exact
     representation: hole centres ``(x, y, z)``, padded to ``3 * max_walls`` numbers.
+``narrow3d-rod``
+    ``narrow3d`` sized for the SE(3) rod (:meth:`~cprm.robots.RigidBody.rod`, 0.22
+    long, radius 0.015): 1-2 slabs 0.06 thick (2 cells of the 36³ grid) with holes of
+    side 0.14 (5 cells), at least 0.36 apart and 0.25 from the ends, so the rod fits
+    whole between slabs but passes a hole only turned towards the x axis (the hole's
+    diagonal, 0.198, is shorter than the rod). Its query holds rod poses ``(x, y, z, qw, qx, qy, qz)`` lying along y in
+    the end strips.
 ``voronoi2d``
     Oriented walls on the borders of a Voronoi diagram, one passage cut per border, in
     a :class:`~cprm.worlds.walls.WallWorld` (see :mod:`cprm.worlds.voronoi`).
@@ -26,6 +33,7 @@ give the same world, so a dataset is reproducible from its manifest alone.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -110,6 +118,15 @@ def _narrow3d_defaults() -> NarrowParams:
     return NarrowParams(gap=0.05)
 
 
+def _narrow3d_rod_defaults() -> NarrowParams:
+    """Slabs for the rod (length 0.22, radius 0.015): holes of 0.14 (5 cells of the 36³
+    grid), narrower than the rod is long even across their diagonal, in slabs 2 cells
+    thick, far enough apart (and from the start and goal strips) for the whole rod to
+    fit between them. (Narrower holes are passable but out of a uniform roadmap's reach
+    at budgets a benchmark can afford: see the family notes in the README.)"""
+    return NarrowParams(max_walls=2, gap=0.14, thickness=0.06, min_spacing=0.36, margin=0.25, gap_margin=0.05)
+
+
 def _wall_positions(rng: np.random.Generator, p: NarrowParams) -> np.ndarray:
     """Wall centres with exact minimum spacing: uniform order statistics, then shifted."""
     k = p.walls or int(rng.integers(1, p.max_walls + 1))
@@ -125,7 +142,18 @@ def _default_query(rng: np.random.Generator, p: NarrowParams, d: int) -> Query:
     return Query(start, goal)
 
 
-def _narrow(rng: np.random.Generator, p: NarrowParams, d: int, name: str) -> BoxWorld:
+def _rod_query(rng: np.random.Generator, p: NarrowParams) -> Query:
+    """Start and goal poses for the rod in the strips before the first slab and after
+    the last: centred in the strip, lying along y (a quarter turn about z), where it
+    clears the strip's faces whatever the slabs."""
+    along_y = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
+    span = (0.2, 0.8)  # the rod's centre, so its ends (0.11 away) stay inside the cube
+    start = np.concatenate([[p.margin / 2], rng.uniform(*span, 2), along_y])
+    goal = np.concatenate([[1 - p.margin / 2], rng.uniform(*span, 2), along_y])
+    return Query(start, goal)
+
+
+def _narrow(rng: np.random.Generator, p: NarrowParams, d: int, name: str, rod: bool = False) -> BoxWorld:
     p.check()
     xs = _wall_positions(rng, p)
     reach = p.gap_margin + p.gap / 2
@@ -158,7 +186,7 @@ def _narrow(rng: np.random.Generator, p: NarrowParams, d: int, name: str) -> Box
         family=name,
         params=dataclasses.asdict(p),
         exact=exact.ravel(),
-        queries=[_default_query(rng, p, d)],
+        queries=[_rod_query(rng, p) if rod else _default_query(rng, p, d)],
         passages=passages,
     )
 
@@ -173,6 +201,9 @@ class Family:
     summary: str
     #: The world class it makes: ``"boxes"`` (:class:`BoxWorld`) or ``"walls"`` (:class:`WallWorld`).
     kind: str = "boxes"
+    #: The robot its worlds are sized for (:data:`cprm.robots.ROBOTS`), whose poses its
+    #: stored queries hold.
+    robot: str = "point"
 
 
 FAMILIES: dict[str, Family] = {
@@ -184,10 +215,15 @@ FAMILIES: dict[str, Family] = {
         "narrow3d", _narrow3d_defaults, lambda rng, p: _narrow(rng, p, 3, "narrow3d"),
         "unit cube, 1-3 slabs each with one square hole",
     ),
+    "narrow3d-rod": Family(
+        "narrow3d-rod", _narrow3d_rod_defaults, lambda rng, p: _narrow(rng, p, 3, "narrow3d-rod", rod=True),
+        "unit cube, 1-2 slabs with square holes narrower than the rod is long (SE(3) rod)",
+        robot="rod",
+    ),
     "voronoi2d": Family(
         "voronoi2d", VoronoiParams, voronoi_world,
         "unit square, walls on the borders of 8-12 Voronoi regions, one passage per border (oriented walls)",
-        "walls",
+        "walls", "l-shape",
     ),
 }
 
