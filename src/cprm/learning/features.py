@@ -5,7 +5,8 @@ gap centres) followed by the state's position. *Local* features are the occupanc
 patch of ``patch`` cells per axis cut from a coarse ``grid_cells`` grid of the whole
 world, with the state's cell at index ``patch // 2`` on every axis, followed by the
 state's offset inside its cell (in [-0.5, 0.5) per axis). Rigid bodies append their
-orientation (cos θ, sin θ for SE(2); the quaternion with qw >= 0 for SE(3)).
+orientation (cos θ, sin θ for SE(2); the quaternion with qw >= 0 for SE(3); for
+the rod the outer product of its axis with itself, :func:`axis_features`).
 
 Cells outside the world count as **occupied**: the world's boundary blocks the robot
 exactly as a wall does, so a patch at the edge looks like one next to a wall.
@@ -28,6 +29,7 @@ in 3D, where it allocates 138 MB for 10⁴ states.)
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,11 +149,26 @@ def _orientation(spec: FeatureSpec, states: NDArray[np.float64]) -> NDArray[np.f
     if spec.orientation == "se3":
         q = states[:, spec.dim : spec.dim + 4]
         return q * np.where(q[:, :1] < 0, -1.0, 1.0)
+    if spec.orientation == "axis":
+        return axis_features(states[:, spec.dim : spec.dim + 4])
     return np.zeros((len(states), 0))
 
 
+def axis_features(quaternions: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``u uᵀ`` of the body x axis ``u`` each unit quaternion turns to, as its six
+    distinct entries (off-diagonal ones scaled by √2 so the map keeps distances): a
+    continuous description in which the rod's two ends, and its roll, do not show.
+    (A sign rule such as ``u_z >= 0`` would jump where ``u_z`` crosses zero.)"""
+    w, i, j, k = (quaternions[:, c] for c in range(4))
+    u = np.column_stack([1 - 2 * (j * j + k * k), 2 * (i * j + k * w), 2 * (i * k - j * w)])
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    r2 = math.sqrt(2.0)
+    return np.column_stack([u[:, 0] ** 2, u[:, 1] ** 2, u[:, 2] ** 2,
+                            r2 * u[:, 0] * u[:, 1], r2 * u[:, 0] * u[:, 2], r2 * u[:, 1] * u[:, 2]])
+
+
 def state_width(spec: FeatureSpec) -> int:
-    return spec.dim + {"none": 0, "se2": 1, "se3": 4}[spec.orientation]
+    return spec.dim + {"none": 0, "se2": 1, "se3": 4, "axis": 4}[spec.orientation]
 
 
 def _check_states(spec: FeatureSpec, states: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -4,7 +4,8 @@ Every hidden layer is followed by ReLU and dropout (0.1 in the paper); the outpu
 one linear unit that predicts log(1 + criticality). An ``mlp`` takes the whole feature
 vector. A ``conv`` network runs 2D or 3D convolutions (no padding, optional max-pool)
 over the patch, flattens them, appends the rest of the features (cell offset,
-orientation) and ends in fully connected layers. The feature vector is one flat array
+orientation, the orientation first through its own layers where the preset asks) and
+ends in fully connected layers. The feature vector is one flat array
 either way; the network splits it using the feature spec.
 
 >>> from cprm.learning.preset import load_preset
@@ -68,12 +69,25 @@ class ConvNet(nn.Module):
         #: convolves faster on CPU (1.4x for the 3D net in bfloat16 here).
         self.memory_format = torch.contiguous_format
         flat = channels * side**features.dim
-        self.head = _mlp([flat + features.vector_size, *config.hidden, 1], config.dropout)
+        rest = features.vector_size
+        #: The orientation network, when the preset has one: the last ``orientation_size``
+        #: features through their own layers, each followed by ReLU and dropout.
+        self.orientation: nn.Module | None = None
+        self.orientation_size = features.orientation_size
+        if config.orientation_hidden:
+            widths = [features.orientation_size, *config.orientation_hidden]
+            self.orientation = nn.Sequential(_mlp(widths, config.dropout), nn.ReLU(), nn.Dropout(config.dropout))
+            rest += widths[-1] - features.orientation_size
+        self.head = _mlp([flat + rest, *config.hidden, 1], config.dropout)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         grid = x[:, : self.patch_size].reshape(-1, 1, *([self.patch] * self.dim)).contiguous(memory_format=self.memory_format)
         h = self.conv(grid).flatten(1)
-        return self.head(torch.cat([h, x[:, self.patch_size :]], dim=1)).squeeze(-1)
+        rest = x[:, self.patch_size :]
+        if self.orientation is not None:
+            cut = rest.shape[1] - self.orientation_size
+            rest = torch.cat([rest[:, :cut], self.orientation(rest[:, cut:])], dim=1)
+        return self.head(torch.cat([h, rest], dim=1)).squeeze(-1)
 
 
 def build_network(config: NetworkConfig, features: FeatureSpec) -> nn.Module:

@@ -22,7 +22,7 @@ from typing import Any, Literal
 from cprm.errors import CprmInputError
 from cprm.io import is_int, read_toml, shipped_names
 
-ORIENTATIONS = ("none", "se2", "se3")
+ORIENTATIONS = ("none", "se2", "se3", "axis")
 
 
 
@@ -42,8 +42,10 @@ class FeatureSpec:
     patch: int = 10
     #: Length of the exact world vector (exact features).
     exact_size: int = 6
-    #: Orientation encoding appended for rigid bodies: none, se2 (cos θ, sin θ) or se3
-    #: (the unit quaternion with qw >= 0).
+    #: Orientation encoding appended for rigid bodies: none, se2 (cos θ, sin θ), se3
+    #: (the unit quaternion with qw >= 0) or axis (an SE(3) body symmetric about its x
+    #: axis and end for end, such as the rod: the six distinct entries of u uᵀ for its
+    #: axis u, the same for u and -u and for any roll).
     orientation: str = "none"
 
     def check(self, where: str = "features") -> None:
@@ -68,7 +70,7 @@ class FeatureSpec:
 
     @property
     def orientation_size(self) -> int:
-        return {"none": 0, "se2": 2, "se3": 4}[self.orientation]
+        return {"none": 0, "se2": 2, "se3": 4, "axis": 6}[self.orientation]
 
     @property
     def vector_size(self) -> int:
@@ -96,13 +98,17 @@ class NetworkConfig:
     kernels: list[int] = field(default_factory=list)
     #: Max-pool side after each convolution (1 = none).
     pools: list[int] = field(default_factory=list)
+    #: Widths of an orientation network (``conv`` only): when given, the orientation
+    #: features pass through these layers on their own before they join the
+    #: convolutions' output (the paper's SE(3) network, "256-256").
+    orientation_hidden: list[int] = field(default_factory=list)
     #: Dropout after every hidden layer.
     dropout: float = 0.1
 
     def check(self, features: FeatureSpec, where: str = "network") -> None:
         if self.type not in ("mlp", "conv"):
             raise CprmInputError(f"{where}.type must be 'mlp' or 'conv', got {self.type!r}")
-        for name in ("hidden", "channels", "kernels", "pools"):
+        for name in ("hidden", "channels", "kernels", "pools", "orientation_hidden"):
             if any(not is_int(v) or v < 1 for v in getattr(self, name)):
                 raise CprmInputError(f"{where}.{name} must be positive integers, got {getattr(self, name)}")
         if not 0 <= self.dropout < 1:
@@ -114,6 +120,8 @@ class NetworkConfig:
                 raise CprmInputError(f"{where}: conv needs one kernel per channel entry, got {self.channels} / {self.kernels}")
             if self.pools and len(self.pools) != len(self.channels):
                 raise CprmInputError(f"{where}.pools needs one entry per convolution, got {self.pools}")
+        if self.orientation_hidden and (self.type != "conv" or features.orientation_size == 0):
+            raise CprmInputError(f"{where}.orientation_hidden needs a conv network over features with an orientation")
 
 
 #: How Critical PRM chooses its critical states (see :mod:`cprm.planners.selection`).
@@ -190,7 +198,7 @@ class DatasetPreset:
     n: int = 1000
     roots: int | None = None
     seed: int = 0
-    #: The robot whose roadmaps are labelled (``point`` or ``l-shape``).
+    #: The robot whose roadmaps are labelled (:data:`cprm.robots.ROBOTS`).
     robot: str = "point"
     #: Worlds of the held-out evaluation dataset ``cprm train-default`` labels.
     held_out_worlds: int = 100
