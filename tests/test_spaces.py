@@ -141,8 +141,10 @@ def test_validate_rejects_bad_states() -> None:
         space.check_state([math.nan, 0.5], "goal")
     with pytest.raises(CprmInputError, match="dimension 3"):
         space.check_state([0.1, 0.2, 0.3], "start")
-    with pytest.raises(CprmInputError, match="zero quaternion"):
+    with pytest.raises(CprmInputError, match="start .*has norm 0, not 1"):
         SE3Space().check_state([0.5, 0.5, 0.5, 0, 0, 0, 0], "start")
+    with pytest.raises(CprmInputError, match="zero quaternion"):
+        SE3Space().normalize(np.array([[0.5, 0.5, 0.5, 0, 0, 0, 0]]))
 
 
 def test_space_dict_round_trip() -> None:

@@ -51,6 +51,7 @@ GOAL = "0.875,0.5,0.5,0.7071,0,0,0.7071"
     (["--start", "0.125,0.5,0.5", "--goal", GOAL], "needs 7 values"),
     (["--start", "0.05,0.5,0.5,1,0,0,0", "--goal", GOAL], "in collision"),  # an end pokes out of the cube
     (["--start", START, "--goal", GOAL, "--robot-radius", "0.01"], "cannot be combined"),
+    (["--planner", "critical", "--model", "narrow3d-local"], "positions only"),
 ])
 def test_bad_rod_poses_get_one_line_errors(wide: Path, capsys, args: list[str], message: str) -> None:
     code, _, err = run(["plan", "--world", wide, "--robot", "rod", "--n", "100", *args], capsys)
@@ -78,3 +79,11 @@ def test_world_generate_stores_a_rod_query(tmp_path: Path, capsys) -> None:
     assert CollisionChecker.for_robot(world, "rod").check_states(np.stack([q.start, q.goal])).all()
     code, _, err = run(["world", "show", out, "--out", tmp_path / "r.png"], capsys)
     assert code == 0, err
+
+
+def test_a_rod_model_refuses_the_point_robot(tmp_path: Path, capsys) -> None:
+    cube = tmp_path / "cube.json"
+    save_world(generate_world("narrow3d-rod", 1), cube)
+    code, _, err = run(["plan", "--world", cube, "--start", "0.1,0.5,0.5", "--goal", "0.9,0.5,0.5",
+                        "--planner", "critical", "--model", "narrow3d-se3-exact", "--n", "100"], capsys)
+    assert code == 2 and "narrow3d-se3-exact" in err and len(err.strip().splitlines()) == 1, err

@@ -165,3 +165,33 @@ def test_distinct_cell_patches_are_the_patches_cut_one_by_one(family: str, cells
     direct = compute_features(inputs, centres[busy])[:, : spec.patch_size]
     np.testing.assert_array_equal(patches[inverse], direct)
     assert len(np.unique(patches, axis=0)) == len(patches) == len(np.unique(direct, axis=0)) < len(direct)
+
+
+def test_rod_features_end_in_the_axis_and_ignore_the_roll() -> None:
+    """Local SE(3) rod features: patch, offset, then the six axis numbers; two poses that
+    differ by a roll about the rod (or by q -> -q) get the same features."""
+    import math
+
+    from cprm.learning.features import axis_features
+    from cprm.learning.preset import load_preset
+    from cprm.worlds import generate_world
+
+    spec = load_preset("narrow3d-se3-local").features
+    world = generate_world("narrow3d-rod", 1)
+    inputs = world_inputs(spec, world)
+    rng = np.random.default_rng(0)
+    q = rng.standard_normal((50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    states = np.hstack([rng.uniform(0.2, 0.8, (50, 3)), q])
+    f = compute_features(inputs, states)
+    assert f.shape == (50, spec.size) and spec.size == 12**3 + 3 + 6
+    busy = f.any(axis=1)
+    np.testing.assert_allclose(f[busy, -6:], axis_features(q[busy]), atol=1e-6)
+    half_roll = np.array([math.cos(0.7), math.sin(0.7), 0.0, 0.0])  # 1.4 rad about the body x axis
+    w, x, y, z = q.T
+    rolled = np.column_stack([w * half_roll[0] - x * half_roll[1], w * half_roll[1] + x * half_roll[0],
+                              y * half_roll[0] + z * half_roll[1], z * half_roll[0] - y * half_roll[1]])
+    np.testing.assert_allclose(compute_features(inputs, np.hstack([states[:, :3], rolled])), f, atol=1e-6)
+    np.testing.assert_array_equal(compute_features(inputs, np.hstack([states[:, :3], -q])), f)
+    with pytest.raises(CprmInputError, match="float\\[N, 7\\]"):
+        compute_features(inputs, states[:, :3])

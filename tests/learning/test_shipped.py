@@ -65,3 +65,29 @@ def test_shipped_se2_model_ranks_held_out_l_robot_states(tmp_path: Path) -> None
     assert ours.auc > rand.auc + 0.12
     untrained = evaluate(CriticalityModel.untrained(model.preset, seed=3), worlds)[0]
     assert untrained.auc < ours.auc - 0.1
+
+
+@pytest.fixture(scope="module")
+def rod_worlds(tmp_path_factory: pytest.TempPathFactory) -> list:
+    """Two freshly labelled worlds of the rod models' training distribution (seed 7)."""
+    model = load_model("narrow3d-se3-exact")
+    d = model.preset.dataset
+    job = LabelJob(family=d.family, params=d.params, worlds=2, n=d.n, roots=d.roots, seed=7, robot="rod",
+                   shard_size=2)
+    folder = tmp_path_factory.mktemp("rod") / "data"
+    run_label_job(job, folder, workers=2, progress=False)
+    return held_out_worlds(folder)
+
+
+@pytest.mark.parametrize("name", ["narrow3d-se3-exact", "narrow3d-se3-local"])
+def test_shipped_rod_models_rank_held_out_rod_poses(name: str, rod_worlds: list) -> None:
+    """On rod roadmaps about two thirds of the states carry some betweenness, so random
+    precision@k is near 0.7 and AUC is the sharper test: the shipped models score about
+    0.72-0.76 on the 20-world held-out set of `cprm train-default`, untrained ones 0.5."""
+    model = load_model(name)
+    assert model.robot == "rod" and model.spec.orientation == "axis"
+    ours, nearest, rand = evaluate(model, rod_worlds)
+    assert ours.auc > max(rand.auc, nearest.auc) + 0.1
+    assert ours.precision_at_k > rand.precision_at_k
+    untrained = evaluate(CriticalityModel.untrained(model.preset, seed=3), rod_worlds)[0]
+    assert untrained.auc < ours.auc - 0.08
