@@ -79,7 +79,7 @@ def rod_worlds(tmp_path_factory: pytest.TempPathFactory) -> list:
     return held_out_worlds(folder)
 
 
-@pytest.mark.parametrize("name", ["narrow3d-se3-exact", "narrow3d-se3-local"])
+@pytest.mark.parametrize("name", ["narrow3d-se3-exact", "narrow3d-se3-local", "narrow3d-se3-local-compact"])
 def test_shipped_rod_models_rank_held_out_rod_poses(name: str, rod_worlds: list) -> None:
     """On rod roadmaps about two thirds of the states carry some betweenness, so random
     precision@k is near 0.7 and AUC is the sharper test: the shipped models score about
