@@ -35,11 +35,13 @@ def test_tiny_training_run_lowers_the_loss(toy_data: Path, toy_preset: Path, toy
     assert report.history[-1]["train_loss"] < 0.75 * first
     assert report.best_val_loss < report.history[0]["val_loss"]
     assert report.train_worlds == 6 and report.val_worlds == 2
-    # Seeded: the same run gives the same network.
+    # Seeded: the same run gives the same network, up to float32 rounding (the session
+    # fixture may have trained under another intra-op thread count, which reorders
+    # sums; an unseeded run differs by orders of magnitude more).
     again, _ = train_model(preset, data, progress=False)
     x = data.states[:100]
     world = held_out_worlds(toy_data, 1)[0].world
-    np.testing.assert_array_equal(model.predict(world, x), again.predict(world, x))
+    np.testing.assert_allclose(model.predict(world, x), again.predict(world, x), rtol=1e-4)
 
 def test_dataset_must_match_the_preset(toy_data: Path) -> None:
     with pytest.raises(CprmInputError, match="states have 2 coordinates; preset narrow3d-local expects 3"):
