@@ -137,15 +137,22 @@ def _body_hits(px: float, py: float, pz: float, w: float, i: float, j: float, k:
 
 
 @numba.njit(cache=True, nogil=True)
+def _reach(body: np.ndarray, radius: float) -> float:
+    """Radius of the ball around the reference point that holds every ball of the body."""
+    reach = radius
+    for s in range(body.shape[0]):
+        reach = max(reach, radius + np.sqrt(body[s, 0] ** 2 + body[s, 1] ** 2 + body[s, 2] ** 2))
+    return reach
+
+
+@numba.njit(cache=True, nogil=True)
 def rigid_bodies_hit_boxes(poses: np.ndarray, body: np.ndarray, radius: float, mins: np.ndarray,
                            maxs: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     """``True`` where equal balls of ``radius`` at body-frame ``body[S, 3]``, placed at
     SE(3) poses ``poses[N, 7]`` (position, unit quaternion scalar first), meet a box or
     leave ``bounds``: the placement and test of every ball in one pass, no temporaries."""
     n = poses.shape[0]
-    reach = radius
-    for s in range(body.shape[0]):
-        reach = max(reach, radius + np.sqrt(body[s, 0] ** 2 + body[s, 1] ** 2 + body[s, 2] ** 2))
+    reach = _reach(body, radius)
     out = np.zeros(n, dtype=np.bool_)
     for a in range(n):
         out[a] = _body_hits(poses[a, 0], poses[a, 1], poses[a, 2], poses[a, 3], poses[a, 4], poses[a, 5],
@@ -161,9 +168,7 @@ def rigid_motions_hit_boxes(a: np.ndarray, b: np.ndarray, t: np.ndarray, body: n
     :meth:`cprm.spaces.SE3Space.interpolate` does (linear position, slerp on the short
     arc). Each motion stops at its first hit."""
     m = a.shape[0]
-    reach = radius
-    for s in range(body.shape[0]):
-        reach = max(reach, radius + np.sqrt(body[s, 0] ** 2 + body[s, 1] ** 2 + body[s, 2] ** 2))
+    reach = _reach(body, radius)
     out = np.zeros(m, dtype=np.bool_)
     for r in range(m):
         dot = a[r, 3] * b[r, 3] + a[r, 4] * b[r, 4] + a[r, 5] * b[r, 5] + a[r, 6] * b[r, 6]
