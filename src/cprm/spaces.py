@@ -385,16 +385,20 @@ class SE3Space(StateSpace):
         return out
 
     def rotation_matrices(self, x: FloatArray) -> FloatArray:
-        w, i, j, k = (x[..., 3 + c] for c in range(4))
-        return np.stack(
-            [
-                np.stack([1 - 2 * (j * j + k * k), 2 * (i * j - k * w), 2 * (i * k + j * w)], -1),
-                np.stack([2 * (i * j + k * w), 1 - 2 * (i * i + k * k), 2 * (j * k - i * w)], -1),
-                np.stack([2 * (i * k - j * w), 2 * (j * k + i * w), 1 - 2 * (i * i + j * j)], -1),
-            ],
-            -2,
-        )
+        return quaternion_matrices(x[..., 3:7])
 
+
+def quaternion_matrices(q: FloatArray) -> FloatArray:
+    """Rotation matrices ``float[..., 3, 3]`` of unit quaternions ``q[..., 4]`` (scalar first)."""
+    w, i, j, k = (q[..., c] for c in range(4))
+    return np.stack(
+        [
+            np.stack([1 - 2 * (j * j + k * k), 2 * (i * j - k * w), 2 * (i * k + j * w)], -1),
+            np.stack([2 * (i * j + k * w), 1 - 2 * (i * i + k * k), 2 * (j * k - i * w)], -1),
+            np.stack([2 * (i * k - j * w), 2 * (j * k + i * w), 1 - 2 * (i * i + j * j)], -1),
+        ],
+        -2,
+    )
 
 
 def space_from_dict(spec: dict) -> StateSpace:

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
 from cprm.learning.preset import FeatureSpec
+from cprm.spaces import quaternion_matrices
 from cprm.worlds.base import World
 from cprm.worlds.box import BoxWorld
 from cprm.worlds.walls import WallWorld
@@ -159,8 +160,7 @@ def axis_features(quaternions: NDArray[np.float64]) -> NDArray[np.float64]:
     distinct entries (off-diagonal ones scaled by √2 so the map keeps distances): a
     continuous description in which the rod's two ends, and its roll, do not show.
     (A sign rule such as ``u_z >= 0`` would jump where ``u_z`` crosses zero.)"""
-    w, i, j, k = (quaternions[:, c] for c in range(4))
-    u = np.column_stack([1 - 2 * (j * j + k * k), 2 * (i * j + k * w), 2 * (i * k - j * w)])
+    u = quaternion_matrices(quaternions)[:, :, 0]
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     r2 = math.sqrt(2.0)
     return np.column_stack([u[:, 0] ** 2, u[:, 1] ** 2, u[:, 2] ** 2,
