@@ -61,8 +61,10 @@ def held_out_problems(family: str, k: int, seed: int, params: dict[str, Any], ex
         w = generate_world(family, s, params)
         if isinstance(w, BoxWorld):
             start, goal = w.queries[0].start, w.queries[0].goal
-        else:
+        elif isinstance(w, WallWorld):
             start, goal = region_query(w, CollisionChecker.for_robot(w, robot), np.random.default_rng([TEST_STREAM, s]))
+        else:
+            raise CprmInputError(f"family {family} makes occupancy-grid floors, which have no benchmark queries here")
         problems.append(Problem(w, start, goal, f"{family} seed {s}"))
     return problems
 

@@ -9,6 +9,8 @@ from cprm.errors import CprmInputError
 from cprm.io import check_figure_path, check_output_file
 from cprm.worlds import BoxWorld, generate_world, load_world, save_world
 from cprm.worlds.families import FAMILIES, parse_param_strings
+from cprm.worlds.grid import GridWorld
+from cprm.worlds.grid_io import save_ros_map
 from cprm.worlds.walls import WallWorld
 
 
@@ -23,11 +25,22 @@ def world() -> None:
 @click.option("--param", "params", multiple=True, help="Family parameter key=value (repeatable).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False))
 def world_generate(family: str, seed: int, params: tuple[str, ...], out: str) -> None:
-    """Generate a seeded world of FAMILY and save it (.json)."""
-    w = generate_world(family, seed, parse_param_strings(params))
-    if not out.lower().endswith(".json"):
+    """Generate a seeded world of FAMILY and save it (.json; grid families such as
+    office: a ROS map .yaml with its .pgm beside it)."""
+    grid = FAMILIES[family].kind == "grid"
+    if grid and not out.lower().endswith((".yaml", ".yml")):
+        raise CprmInputError(f"{out}: {family} worlds are occupancy grids, saved as a ROS map: use a .yaml file name "
+                             "(the .pgm image is written beside it)")
+    if not grid and not out.lower().endswith(".json"):
         raise CprmInputError(f"{out}: generated worlds are saved as .json")
     check_output_file(out)
+    w = generate_world(family, seed, parse_param_strings(params))
+    if isinstance(w, GridWorld):
+        save_ros_map(w, out)
+        (sx, sy), (rx, ry) = w.bounds[:, 1] - w.bounds[:, 0], w.shape
+        click.echo(f"wrote {out} (+ .pgm): {family}, seed {seed}, {sx:g} x {sy:g} m ({rx} x {ry} cells), "
+                   f"{len(w.rooms)} rooms, {len(w.doors)} doors")
+        return
     if isinstance(w, WallWorld):  # a default query for the L, as the SE(2) benchmark draws them
         import numpy as np
 

@@ -26,6 +26,7 @@ from cprm.roadmap import RoadmapConfig
 from cprm.robots import ROBOTS
 from cprm.worlds import BoxWorld, generate_world, load_box_world, make_params
 from cprm.worlds.families import GeneratedWorld, get_family
+from cprm.worlds.grid import GridWorld
 
 #: Default occupancy-grid cells per axis, by workspace dimension (the paper's appendix).
 DEFAULT_GRID_CELLS = {2: 100, 3: 36}
@@ -76,7 +77,9 @@ class LabelJob:
     def __post_init__(self) -> None:
         """Reject a job that cannot run, before anything is written."""
         if self.world_files is None:
-            get_family(self.family)
+            if get_family(self.family).kind == "grid":
+                raise CprmInputError(f"family {self.family} makes occupancy-grid floors for the navigation policy; "
+                                     "cprm label builds straight-line roadmaps on box and wall worlds", field="family")
             make_params(self.family, self.params)
             if self.worlds < 1:
                 raise CprmInputError(f"worlds must be >= 1, got {self.worlds}", field="worlds")
@@ -153,6 +156,7 @@ def label_world(job: LabelJob, index: int) -> dict[str, Any]:
         roadmap = UniformPRM(checker, config).build().roadmap_
         assert roadmap is not None
         labels = betweenness(roadmap, CriticalityConfig(job.roots, job.smoothing), np.random.default_rng(seed_roots))
+        assert not isinstance(world, GridWorld)  # LabelJob rejects grid families
         grid = world.rasterize(job.grid_cells or DEFAULT_GRID_CELLS[world.dim])
     except CprmInputError as exc:
         source = job.world_files[index] if job.world_files is not None else f"world {index}"

@@ -1,6 +1,7 @@
 """Seeded generators of world families, with typed parameters.
 
-A family is a parameter dataclass plus a function ``(rng, params) -> world`` (a box or wall world).
+A family is a parameter dataclass plus a function ``(rng, params) -> world`` (a box, wall
+or grid world).
 ``generate_world(name, seed, params)`` is deterministic: the same seed and parameters
 give the same world, so a dataset is reproducible from its manifest alone.
 
@@ -28,6 +29,13 @@ give the same world, so a dataset is reproducible from its manifest alone.
 ``voronoi2d``
     Oriented walls on the borders of a Voronoi diagram, one passage cut per border, in
     a :class:`~cprm.worlds.walls.WallWorld` (see :mod:`cprm.worlds.voronoi`).
+``office``
+    A procedural office floor plan, 20-60 m a side at 0.1 m cells, in a
+    :class:`~cprm.worlds.grid.GridWorld` (metres, origin (0, 0)): corridors cut the
+    floor into blocks, blocks are cut into rooms with doors 0.8-1.2 m wide, some large
+    rooms hold cubicle rows; a floor is kept only when a disc of radius 0.3 m reaches
+    every room (see :mod:`cprm.worlds.office`). It records its room, corridor and door
+    rectangles. Saved as a ROS map (``.yaml`` + ``.pgm``).
 """
 
 from __future__ import annotations
@@ -42,12 +50,14 @@ import numpy as np
 
 from cprm.errors import CprmInputError
 from cprm.worlds.box import BoxWorld, Passage, Query
+from cprm.worlds.grid import GridWorld
+from cprm.worlds.office import OfficeParams, office_world
 from cprm.worlds.voronoi import VoronoiParams, voronoi_world
 from cprm.worlds.walls import WallWorld
 
 EXACT_PAD = -1.0
 #: What a family generates.
-GeneratedWorld = BoxWorld | WallWorld
+GeneratedWorld = BoxWorld | WallWorld | GridWorld
 
 
 @dataclass
@@ -199,10 +209,12 @@ class Family:
     default_params: Callable[[], Any]
     build: Callable[[np.random.Generator, Any], GeneratedWorld]
     summary: str
-    #: The world class it makes: ``"boxes"`` (:class:`BoxWorld`) or ``"walls"`` (:class:`WallWorld`).
+    #: The world class it makes: ``"boxes"`` (:class:`BoxWorld`), ``"walls"``
+    #: (:class:`WallWorld`) or ``"grid"`` (:class:`GridWorld`, saved as a ROS map).
     kind: str = "boxes"
     #: The robot its worlds are sized for (:data:`cprm.robots.ROBOTS`), whose poses its
-    #: stored queries hold.
+    #: stored queries hold; ``"disc"`` (office floors) names the navigation experiment's
+    #: disc robot, which is not one of :data:`~cprm.robots.ROBOTS`.
     robot: str = "point"
 
 
@@ -224,6 +236,11 @@ FAMILIES: dict[str, Family] = {
         "voronoi2d", VoronoiParams, voronoi_world,
         "unit square, walls on the borders of 8-12 Voronoi regions, one passage per border (oriented walls)",
         "walls", "l-shape",
+    ),
+    "office": Family(
+        "office", OfficeParams, office_world,
+        "office floor plan 20-60 m a side (0.1 m grid): corridors, rooms, doors, cubicles; every room reachable for a 0.3 m disc",
+        "grid", "disc",
     ),
 }
 

@@ -14,6 +14,7 @@ cells), computed by ``scipy.ndimage.distance_transform_edt``.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,6 +32,20 @@ class GridWorld(World):
     radius ``r`` centred in a cell with field value ``D`` collides when
     ``D - resolution * sqrt(d) < r``, which is conservative (it never misses one).
     """
+
+    # Set by generators (:mod:`cprm.worlds.office`); grids read from files leave them unset.
+    #: Family, seed and parameters a generated grid came from.
+    name: str | None = None
+    family: str | None = None
+    seed: int | None = None
+    params: dict[str, Any] | None = None
+    #: Office floors: rooms, corridors and doors as rectangles ``(x0, y0, x1, y1)`` in world
+    #: units, the two rooms each door joins (``-1`` a corridor), rooms holding cubicles.
+    rooms: tuple[tuple[float, float, float, float], ...] = ()
+    corridors: tuple[tuple[float, float, float, float], ...] = ()
+    doors: tuple[tuple[float, float, float, float], ...] = ()
+    door_links: tuple[tuple[int, int], ...] = ()
+    cubicle_rooms: tuple[int, ...] = ()
 
     def __init__(
         self,
