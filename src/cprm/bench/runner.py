@@ -51,7 +51,7 @@ from cprm.io import atomic_write_text, make_output_dir, write_json
 from cprm.learning.features import check_world
 from cprm.learning.model import CriticalityModel, load_model
 from cprm.planners.base import PRMConfig
-from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, ROADMAP_METHODS, config_class, make
+from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, POLICY_METHODS, ROADMAP_METHODS, config_class, make
 from cprm.provenance import load_average, provenance
 from cprm.validation import validate_path
 
@@ -114,9 +114,10 @@ def run_seed(seed: int, problem: int, point: int, method: int) -> int:
 def _check_methods(methods: list[str], preset: BenchPreset) -> list[str]:
     if not methods:
         raise CprmInputError("no methods to benchmark")
-    unknown = [m for m in methods if m not in METHODS]
+    unknown = [m for m in methods if m not in METHODS or m in POLICY_METHODS]
     if unknown:
-        raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
+        known = [m for m in METHODS if m not in POLICY_METHODS]
+        raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(known)}", field="methods")
     repeated = sorted({m for m in methods if methods.count(m) > 1})
     if repeated:
         raise CprmInputError(f"method {repeated[0]!r} is listed twice")

@@ -17,7 +17,7 @@ from cprm.errors import CprmInputError
 from cprm.io import check_figure_path, check_output_file, write_json
 from cprm.planners.base import PRMConfig, config_dict
 from cprm.planners.critical import CriticalConfig
-from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, make
+from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, POLICY_METHODS, make
 from cprm.roadmap import RoadmapConfig
 from cprm.robots import ROBOTS, RigidBody
 from cprm.spaces import BoxSpace
@@ -71,7 +71,7 @@ def summary(result: Any, connection: str) -> str:
 @click.option("--goal", type=str, default=None, help="Goal state.")
 @options(
     click.option("--planner", type=click.Choice(METHODS), default="uniform", show_default=True),
-    click.option("--n", "n", type=int, default=2000, show_default=True, help="Roadmap samples."),
+    click.option("--n", "n", type=int, default=None, help="Roadmap samples (default: 2000; 300 for prm-rl)."),
     click.option("--seed", type=int, default=0, show_default=True),
     click.option("--connection", type=click.Choice(["radius", "knearest"]), default="radius", show_default=True,
                  help="How roadmap states connect: within PRM*'s r_n, or to the k nearest."),
@@ -89,6 +89,12 @@ def summary(result: Any, connection: str) -> str:
                       "theta in radians), or the rod of the SE(3) one (states x,y,z,qw,qx,qy,qz; a unit quaternion)."),
     click.option("--robot-radius", type=float, default=None,
                  help="A disc robot of this radius (world units) instead of a point: obstacles grow by it."),
+    click.option("--policy", type=str, default="office-ppo", show_default=True,
+                 help="prm-rl: the navigation policy (shipped name or .pt file); its disc robot plans."),
+    click.option("--max-edge-length", type=float, default=None,
+                 help="prm-rl: longest edge tried, in metres (default 5)."),
+    click.option("--trials", type=int, default=None,
+                 help="prm-rl: noisy rollouts per edge, all of which must succeed (default 20)."),
 )
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the result as JSON.")
 @click.option("--save-roadmap", is_flag=True, help="Put the roadmap's states and edges into the JSON (large).")
@@ -96,6 +102,7 @@ def summary(result: Any, connection: str) -> str:
 def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: int, seed: int, connection: str,
          gamma_multiplier: float, query_connection: str | None, resolution: float | None, model: str | None,
          lam: float | None, gamma: float | None, time_limit: float, robot: str, robot_radius: float | None,
+         policy: str, max_edge_length: float | None, trials: int | None,
          json_out: str | None, save_roadmap: bool, plot_out: str | None) -> None:
     """Plan from start to goal in a world file."""
     if json_out:
@@ -106,6 +113,10 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
         raise CprmInputError("--save-roadmap needs --json")
     if planner in LEARNED and model is None:
         raise CprmInputError(f"planner {planner} needs --model (a shipped model such as narrow2d-local, or a .pt file)")
+    if planner in POLICY_METHODS:
+        return plan_with_policy(world_path, start, goal, n, seed, policy, max_edge_length, trials, json_out,
+                                save_roadmap, plot_out)
+    n = 2000 if n is None else n
     rcfg = RoadmapConfig(connection=connection, gamma_multiplier=gamma_multiplier)  # type: ignore[arg-type]
     fields: dict[str, Any] = dict(n=n, seed=seed, roadmap=rcfg)
     if query_connection is not None:
@@ -161,3 +172,48 @@ def draw(out: str, world: World, checker: CollisionChecker, result: Any, planner
     title = f"{planner}, {budget}, seed={seed}: {status}, {result.timings['total'] * 1e3:.0f} ms"
     plot_plan(out, world, checker.space, nodes, edges, result.path, start, goal, title, highlight=highlight,
               robot=checker.robot)
+
+
+def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: int | None, seed: int, policy: str,
+                     max_edge_length: float | None, trials: int | None, json_out: str | None, save_roadmap: bool,
+                     plot_out: str | None) -> None:
+    """``cprm plan --planner prm-rl``: a PRM-RL roadmap on a floor (ROS map or grid)."""
+    from cprm.nav.policy import load_policy
+    from cprm.nav.prm_rl import PRMRLConfig
+    from cprm.worlds.grid import GridWorld
+
+    extra: dict[str, Any] = {k: v for k, v in (("n", n), ("max_edge_length", max_edge_length), ("trials", trials))
+                             if v is not None}
+    config = PRMRLConfig(seed=seed, **extra)
+    world = load_world(world_path)
+    if not isinstance(world, GridWorld) or world.dim != 2:
+        raise CprmInputError(f"{world_path}: planner prm-rl needs a 2D floor plan (a ROS map .yaml or a grid .npz)")
+    s, g, where = endpoints(world, start, goal, world_path)
+    nav = load_policy(policy)
+    chosen = make("prm-rl", CollisionChecker.point_robot(world), config, policy=nav)
+    try:
+        chosen.check_endpoint(s, "start")  # type: ignore[attr-defined]
+        chosen.check_endpoint(g, "goal")  # type: ignore[attr-defined]
+    except CprmInputError as exc:
+        raise CprmInputError(f"{where}{exc}") from None
+    result = chosen.plan(s, g)
+    rm = result.roadmap
+    if json_out:
+        data = result.to_json(roadmap=save_roadmap)
+        data.update(world=world_path, start=s.tolist(), goal=g.tolist(), config=config_dict(config), policy=policy,
+                    robot_radius=nav.config.robot.radius, cprm_version=__version__)
+        write_json(json_out, data)
+    if plot_out:
+        from cprm.nav.plots import plot_floor_plan
+
+        i, j, _ = rm.edges()
+        status = f"cost {result.cost:.2f} m" if result.success else "no path"
+        plot_floor_plan(plot_out, world, rm.nodes, np.column_stack([i, j]), result.path, s, g,
+                        f"prm-rl, n={config.n}, {config.trials} trials per edge, seed={seed}: {status}")
+    t = result.timings
+    head = f"path found, cost {result.cost:.2f} m, {len(result.path)} waypoints" if result.success else "no path found"
+    click.echo(f"{head}; roadmap {rm.n_nodes} nodes, {rm.n_edges} directed edges of {rm.candidates} candidates "
+               f"(edges up to {config.max_edge_length:g} m, {config.trials} rollouts each); "
+               f"{result.collision_stats['rollouts']} rollouts, {result.collision_stats['robot_steps']} robot-steps; "
+               f"build {t['build']:.1f} s + query {t['query']:.1f} s")
+    sys.exit(0 if result.success else 1)

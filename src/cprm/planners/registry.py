@@ -16,6 +16,8 @@ name               planner                                                needs
 ``critical-oracle`` :class:`OraclePRM`: critical states placed by hand      passages
 ``ompl-prm``       OMPL's PRM with cprm's checker                         ``ompl``
 ``ompl-prmstar``   OMPL's PRM* with cprm's checker                        ``ompl``
+``prm-rl``         :class:`~cprm.nav.prm_rl.PRMRL`: edges kept when a     a policy,
+                   navigation policy completes every noisy rollout        a grid floor
 =================  =====================================================  ===========
 """
 
@@ -35,12 +37,15 @@ from cprm.planners.uniform import UniformPRM
 
 if TYPE_CHECKING:
     from cprm.learning.model import CriticalityModel
+    from cprm.nav.policy import NavPolicy
     from cprm.planners.ompl import OMPLConfig
 
 ROADMAP_METHODS = ("uniform", "hybrid", "critical", "critical-local", "critical-paper", "critical-exact",
                    "critical-oracle")
 OMPL_METHODS = ("ompl-prm", "ompl-prmstar")
-METHODS = ROADMAP_METHODS + OMPL_METHODS
+#: Planners whose local planner is a navigation policy (occupancy-grid floors).
+POLICY_METHODS = ("prm-rl",)
+METHODS = ROADMAP_METHODS + OMPL_METHODS + POLICY_METHODS
 #: Methods that need a criticality model.
 LEARNED = ("critical", "critical-local", "critical-paper", "critical-exact")
 
@@ -65,6 +70,10 @@ def config_class(name: str) -> type[PRMConfig]:
     check_method(name)
     if name == "hybrid":
         return HybridConfig
+    if name in POLICY_METHODS:
+        from cprm.nav.prm_rl import PRMRLConfig
+
+        return PRMRLConfig
     if name.startswith("critical"):
         return CriticalConfig
     return PRMConfig
@@ -75,14 +84,25 @@ def make(
     checker: CollisionChecker,
     config: PRMConfig | OMPLConfig | None = None,
     model: CriticalityModel | None = None,
+    policy: NavPolicy | None = None,
 ) -> Planner:
     """The planner called ``name`` on ``checker``'s world.
 
     Roadmap planners take a :class:`PRMConfig` (a plain one gets each planner's own
     defaults for its extra fields); the OMPL planners take an ``OMPLConfig`` (or a
-    ``PRMConfig``, whose seed they use). Learned planners need ``model``.
+    ``PRMConfig``, whose seed they use). Learned planners need ``model``; ``prm-rl``
+    needs ``policy`` and plans for its disc robot on the checker's grid world.
     """
     check_method(name)
+    if name in POLICY_METHODS:
+        from cprm.nav.prm_rl import PRMRL, PRMRLConfig
+
+        if policy is None:
+            raise CprmInputError("policy missing: planner prm-rl needs a navigation policy (a shipped name or a .pt file)",
+                                 field="policy")
+        if config is not None and not isinstance(config, PRMConfig):
+            raise CprmInputError(f"planner {name} takes a PRMConfig, got {type(config).__name__}")
+        return PRMRL(checker.world, policy, PRMRLConfig.from_config(config))  # type: ignore[arg-type]
     if name in OMPL_METHODS:
         from cprm.planners.ompl import OMPLConfig, OMPLPlanner
 

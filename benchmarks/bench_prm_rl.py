@@ -1,0 +1,74 @@
+"""PRM-RL roadmap builds: how many rollouts, how fast, and what the roadmap holds.
+
+Every candidate edge (endpoints within ``max_edge_length`` in one region) times 20 noisy
+trials is rolled out as one batched simulation with one policy call a step. Reported per
+floor: nodes, candidate and kept directed edges, rollouts, robot-steps, build time and
+robot-steps per second (simulation plus batched policy inference, one core), and one
+query on the built roadmap with its path executed 20 times.
+
+Run: .venv/bin/python benchmarks/bench_prm_rl.py [--policy office-ppo] [--n 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+from threadpoolctl import threadpool_limits
+
+from cprm.maps import load_map
+from cprm.nav.policy import load_policy
+from cprm.nav.prm_rl import PRMRL, PRMRLConfig
+from cprm.nav.rollout import execute_path
+from cprm.worlds import generate_world
+
+
+def far_pair(planner: PRMRL, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A start and goal in the floor's largest region, about as far apart as it allows."""
+    fs = planner.floors
+    labels, counts = np.unique(fs.free_region, return_counts=True)
+    cells = fs.free_xy[fs.free_region == labels[counts.argmax()]]
+    a = cells[rng.integers(len(cells), size=200)]
+    d = np.linalg.norm(a[:, None] - a[None], axis=-1)
+    i, j = np.unravel_index(d.argmax(), d.shape)
+    return a[i], a[j]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", default="office-ppo")
+    parser.add_argument("--n", type=int, default=300)
+    parser.add_argument("--office-seed", type=int, default=2000, help="A test floor of the office-ppo preset.")
+    args = parser.parse_args()
+    policy = load_policy(args.policy)
+    torch.set_num_threads(1)
+    floors = {f"office seed {args.office_seed}": generate_world("office", args.office_seed, {"size_max": 30.0}),
+              "tb3_office_raw": load_map("tb3_office_raw")}
+    print(f"PRM-RL with policy {args.policy}, n = {args.n}, edges up to 5 m, 20 noisy trials each, one core")
+    print("| floor | size (m) | nodes | candidates | edges kept | rollouts | robot-steps | build (s) | "
+          "robot-steps/s | query | executed 20x |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    with threadpool_limits(1):
+        for name, world in floors.items():
+            planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0)).build()
+            rm, info = planner.roadmap_, planner.build_
+            assert rm is not None and info is not None
+            steps = planner.stats["robot_steps"]
+            secs = info.timings["connect"]
+            s, g = far_pair(planner, np.random.default_rng(1))
+            res = planner.plan(s, g)
+            if res.success:
+                ex = execute_path(policy, planner.floors, 0, res.path, 20, np.random.default_rng(2))
+                query = f"{np.linalg.norm(g - s):.1f} m apart: cost {res.cost:.1f} m, {len(res.path)} waypoints"
+                run = f"{ex.reached.sum()}/20"
+            else:
+                query, run = f"{np.linalg.norm(g - s):.1f} m apart: no path", "-"
+            size = "x".join(f"{v:.1f}" for v in world.bounds[:, 1] - world.bounds[:, 0])
+            print(f"| {name} | {size} | {rm.n_nodes} | {rm.candidates:,} | {rm.n_edges:,} | "
+                  f"{rm.candidates * planner.config.trials:,} | {steps:,} | {secs:.1f} | {steps / secs:,.0f} | "
+                  f"{query} | {run} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,184 @@
+"""Floors packed for the batched simulator, with the free poses a disc robot can take.
+
+A :class:`FloorSet` holds several :class:`~cprm.worlds.grid.GridWorld` floors (any
+sizes and resolutions) as flat arrays, so one compiled call serves robots spread over
+all of them: each robot carries the index of its floor. It also precomputes, per floor,
+the cells whose centre clears the robot and the connected regions they form, which is
+what sampling starts and reachable goals needs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from cprm.errors import CprmInputError
+from cprm.nav import kernels
+from cprm.worlds.grid import GridWorld
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+ArrayLikeInt = int | np.integer | Sequence[int] | NDArray[np.integer]
+#: Clearances are exact up to this far beyond the robot's radius (metres).
+CLEARANCE_CAP_MARGIN = 0.3
+
+
+def _field_with_border(world: GridWorld) -> FloatArray:
+    """The distance field with everything outside the grid blocked, as the kernels treat it."""
+    padded = np.pad(world.blocked, 1, constant_values=True)
+    return ndimage.distance_transform_edt(~padded)[1:-1, 1:-1] * world.resolution
+
+
+class FloorSet:
+    """Floors for a disc robot of radius ``robot_radius``.
+
+    ``margin`` is how much more than the radius a sampled start or goal clears, so the
+    robot does not begin touching a wall.
+    """
+
+    def __init__(self, worlds: Sequence[GridWorld], robot_radius: float, margin: float = 0.1):
+        if not worlds:
+            raise CprmInputError("a floor set needs at least one floor")
+        for w in worlds:
+            if not isinstance(w, GridWorld) or w.dim != 2:
+                raise CprmInputError(f"floors must be 2D grid worlds (ROS maps), got {w!r}")
+        self.worlds = list(worlds)
+        self.robot_radius = float(robot_radius)
+        self.margin = float(margin)
+        self.cap = self.robot_radius + CLEARANCE_CAP_MARGIN
+        shapes = np.array([w.shape for w in self.worlds], dtype=np.int64)
+        self.nx, self.ny = shapes[:, 0].copy(), shapes[:, 1].copy()
+        self.offset = np.concatenate([[0], np.cumsum(self.nx * self.ny)[:-1]]).astype(np.int64)
+        self.res = np.array([w.resolution for w in self.worlds])
+        self.ox = np.array([w.origin[0] for w in self.worlds])
+        self.oy = np.array([w.origin[1] for w in self.worlds])
+        self.blocked = np.concatenate([w.blocked.ravel() for w in self.worlds]).astype(np.uint8)
+        self.field = np.concatenate([_field_with_border(w).ravel() for w in self.worlds])
+        self._free_cells()
+
+    def _free_cells(self) -> None:
+        """Per floor: the cells whose centre clears the robot by ``margin`` (where starts
+        and goals are drawn), and a label of the region (4-connected, through centres
+        that clear the robot) each lies in, as a flat table aligned with ``blocked``."""
+        centres, labels, tables = [], [], []
+        for f, w in enumerate(self.worlds):
+            c = w.cell_centers().reshape(-1, 2)
+            clear = self.clearance(c, np.full(len(c), f))
+            region, _ = ndimage.label((clear > self.robot_radius).reshape(w.shape))
+            region = np.where(region.ravel() > 0, region.ravel() + self.offset[f], -1)  # unique across floors
+            keep = clear > self.robot_radius + self.margin
+            centres.append(c[keep])
+            labels.append(region[keep])
+            tables.append(np.where(keep, region, -1))
+        self.free_xy = np.concatenate(centres)
+        self.free_region = np.concatenate(labels)
+        self.region_table = np.concatenate(tables)
+        self.free_count = np.array([len(c) for c in centres], dtype=np.int64)
+        self.free_start = np.concatenate([[0], np.cumsum(self.free_count)[:-1]]).astype(np.int64)
+        empty = [self.worlds[f] for f in np.flatnonzero(self.free_count == 0)]
+        if empty:
+            raise CprmInputError(f"floor {empty[0]!r} has no place where a robot of radius {self.robot_radius} fits")
+
+    @property
+    def n_floors(self) -> int:
+        return len(self.worlds)
+
+    def _floor_ids(self, floor: ArrayLikeInt, n: int) -> NDArray[np.int64]:
+        ids = np.broadcast_to(np.asarray(floor, dtype=np.int64), (n,))
+        if ids.size and (ids.min() < 0 or ids.max() >= self.n_floors):
+            raise CprmInputError(f"floor index out of range 0..{self.n_floors - 1}")
+        return np.ascontiguousarray(ids)
+
+    def clearance(self, xy: FloatArray, floor: ArrayLikeInt) -> FloatArray:
+        """Distance from each point to the nearest blocked cell (exact up to the robot's
+        radius plus 0.3 m, a lower bound beyond; -1 inside a blocked cell)."""
+        p = np.ascontiguousarray(np.asarray(xy, dtype=np.float64).reshape(-1, 2))
+        ids = self._floor_ids(floor, len(p))
+        return kernels.clearance(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]), ids, self.blocked,
+                                 self.field, self.offset, self.nx, self.ny, self.res, self.ox, self.oy, self.cap)
+
+    def collides(self, xy: FloatArray, floor: ArrayLikeInt) -> NDArray[np.bool_]:
+        """``True`` where the disc centred at ``xy`` overlaps a blocked cell."""
+        return self.clearance(xy, floor) < self.robot_radius
+
+    def segment_free(self, a: FloatArray, b: FloatArray, floor: ArrayLikeInt, step: float | None = None) -> NDArray[np.bool_]:
+        """Whether the disc swept straight from each ``a[k]`` to ``b[k]`` stays off blocked
+        cells, tested every ``step`` metres (default: a quarter of the finest cell)."""
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+        ids = self._floor_ids(floor, len(a))
+        h = float(self.res.min()) / 4 if step is None else step
+        count = max(2, int(np.ceil(np.linalg.norm(b - a, axis=1).max(initial=0.0) / h)) + 1)
+        t = np.linspace(0.0, 1.0, count)
+        pts = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
+        hit = self.collides(pts.reshape(-1, 2), np.repeat(ids, count)).reshape(len(a), count)
+        return np.asarray(~hit.any(axis=1))
+
+    def lidar(self, poses: FloatArray, floor: ArrayLikeInt, angles: FloatArray, max_range: float,
+              exact: bool = True) -> FloatArray:
+        """Ranges from ``poses[n, 3]`` (x, y, heading) along ``heading + angles``."""
+        p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+        x, y, h = (np.ascontiguousarray(p[:, k]) for k in range(3))
+        ids = self._floor_ids(floor, len(p))
+        a = np.ascontiguousarray(angles, dtype=np.float64)
+        if exact:
+            return kernels.lidar_exact(x, y, h, ids, self.blocked, self.field, self.offset, self.nx, self.ny, self.res,
+                                       self.ox, self.oy, a, float(max_range))
+        return kernels.lidar_sphere_traced(x, y, h, ids, self.blocked, self.field, self.offset, self.nx, self.ny,
+                                           self.res, self.ox, self.oy, a, float(max_range))
+
+    def region(self, xy: FloatArray, floor: ArrayLikeInt) -> NDArray[np.int64]:
+        """The region label of each point's cell, -1 where its centre does not clear the
+        robot by ``margin`` (or lies off the grid); equal labels are joined for the robot."""
+        p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        ids = self._floor_ids(floor, len(p))
+        res = self.res[ids, None]
+        cell = np.floor((p - np.column_stack([self.ox[ids], self.oy[ids]])) / res).astype(np.int64)
+        inside = (cell >= 0).all(axis=1) & (cell[:, 0] < self.nx[ids]) & (cell[:, 1] < self.ny[ids])
+        flat = self.offset[ids] + np.where(inside, cell[:, 0] * self.ny[ids] + cell[:, 1], 0)
+        return np.where(inside, self.region_table[flat], -1)
+
+    def sample_starts(self, rng: np.random.Generator, floor: ArrayLikeInt, n: int) -> tuple[FloatArray, IntArray]:
+        """``n`` free positions on the given floors, and the index of each one's cell in
+        the free-cell list. Positions are cell centres jittered within a quarter cell."""
+        ids = self._floor_ids(floor, n)
+        k = self.free_start[ids] + np.floor(rng.random(n) * self.free_count[ids]).astype(np.int64)
+        jitter = (rng.random((n, 2)) - 0.5) * 0.5 * self.res[ids, None]
+        return self.free_xy[k] + jitter, k
+
+    def sample_goals(self, rng: np.random.Generator, floor: ArrayLikeInt, start_cells: IntArray,
+                     distance_lo: FloatArray | float, distance_hi: FloatArray | float,
+                     tries: int = 64) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """A goal per start, in the start's region, at a straight-line distance within
+        ``[distance_lo, distance_hi]`` from the start's cell centre: ``tries`` candidates at
+        uniform distances and directions, the first that lands on a free cell of the
+        region wins. The mask says which found one; the rest get a random cell of their
+        region as a fallback."""
+        n = len(start_cells)
+        ids = self._floor_ids(floor, n)
+        lo = np.broadcast_to(np.asarray(distance_lo, dtype=np.float64), (n,))
+        hi = np.broadcast_to(np.asarray(distance_hi, dtype=np.float64), (n,))
+        start_xy = self.free_xy[start_cells]
+        d = lo[:, None] + (hi - lo)[:, None] * rng.random((n, tries))
+        a = rng.uniform(-np.pi, np.pi, (n, tries))
+        cand = start_xy[:, None, :] + d[..., None] * np.stack([np.cos(a), np.sin(a)], axis=-1)
+        # snap to cell centres, then keep those whose centre is still in range
+        region = self.region(cand.reshape(-1, 2), np.repeat(ids, tries)).reshape(n, tries)
+        res = self.res[ids, None, None]
+        origin = np.column_stack([self.ox[ids], self.oy[ids]])[:, None, :]
+        centre = origin + (np.floor((cand - origin) / res) + 0.5) * res
+        dc = np.linalg.norm(centre - start_xy[:, None, :], axis=-1)
+        ok = (region == self.free_region[start_cells, None]) & (dc >= lo[:, None]) & (dc <= hi[:, None])
+        found = ok.any(axis=1)
+        goal = centre[np.arange(n), ok.argmax(axis=1)]
+        miss = np.flatnonzero(~found)
+        if miss.size:  # fall back to any free cell of the region
+            pool = self.free_start[ids[miss], None] + np.floor(
+                rng.random((miss.size, 256)) * self.free_count[ids[miss], None]).astype(np.int64)
+            same = self.free_region[pool] == self.free_region[start_cells[miss], None]
+            goal[miss] = self.free_xy[pool[np.arange(miss.size), same.argmax(axis=1)]]
+        jitter = (rng.random((n, 2)) - 0.5) * 0.5 * self.res[ids, None]
+        return goal + jitter, found

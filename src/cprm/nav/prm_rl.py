@@ -1,0 +1,244 @@
+"""PRM-RL (Faust et al. 2018): a roadmap whose local planner is the navigation policy.
+
+Nodes are free positions for the disc. A directed pair ``(i, j)`` is a candidate when
+its endpoints lie within ``max_edge_length`` (the policy's range) and in the same
+connected region of the floor; it becomes an edge only if **all** ``trials`` noisy
+rollouts of the policy from ``i`` reach ``j`` without collision in time. Each trial
+starts where and how a robot executing a path may arrive at ``i``: anywhere within the
+goal tolerance of it (uniform over that disc, where free) and with a uniform heading. ``i -> j`` says nothing
+about ``j -> i``: the two directions are tested separately, and the graph is directed.
+An edge weighs its straight-line length, as in a PRM, so costs compare across local
+planners; the mean distance its rollouts drove (which stops within the goal tolerance)
+is kept beside it.
+
+All candidate edges times all trials run as one batched simulation
+(:func:`cprm.nav.rollout.rollout`). Queries link the start to the nodes it can reach and
+the nodes that reach the goal by the same rule, then run Dijkstra; the roadmap itself
+never changes, so one build serves many queries.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import sparse
+from scipy.sparse import csgraph
+from scipy.spatial import cKDTree
+
+from cprm.errors import CprmInputError
+from cprm.nav.config import NavConfig, NoiseConfig
+from cprm.nav.floors import FloatArray, FloorSet
+from cprm.nav.policy import NavPolicy
+from cprm.nav.rollout import rollout
+from cprm.planners.base import BuildInfo, PlanResult, PRMConfig
+from cprm.worlds.grid import GridWorld
+
+
+@dataclass
+class PRMRLConfig(PRMConfig):
+    """PRM-RL's roadmap: ``n`` nodes, edges by ``trials`` rollouts within ``max_edge_length``."""
+
+    n: int = 300
+    #: Longest edge tried (m): the policy's range; the shipped policy is evaluated up to 10 m.
+    max_edge_length: float = 5.0
+    #: Rollouts per candidate edge; an edge is kept only if every one succeeds (paper: 20).
+    trials: int = 20
+    #: Roll out under the policy's noise model (``False``: noise-free rollouts).
+    noise: bool = True
+    #: Nodes clear the robot by this much more than its radius (m).
+    node_margin: float = 0.1
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not (self.max_edge_length > 0 and math.isfinite(self.max_edge_length)):
+            raise CprmInputError(f"max_edge_length must be a positive number, got {self.max_edge_length}",
+                                 field="max_edge_length")
+        if isinstance(self.trials, bool) or not isinstance(self.trials, (int, np.integer)) or self.trials < 1:
+            raise CprmInputError(f"trials must be an integer >= 1, got {self.trials!r}", field="trials")
+
+
+class PolicyRoadmap:
+    """Nodes (positions) and directed edges verified by rollouts."""
+
+    def __init__(self, nodes: FloatArray, src: NDArray[np.intp], dst: NDArray[np.intp], driven: FloatArray,
+                 candidates: int):
+        self.nodes = nodes
+        self.src, self.dst = src, dst
+        self.weight = np.linalg.norm(nodes[dst] - nodes[src], axis=1)
+        #: Mean distance the successful rollouts of each edge drove.
+        self.driven = driven
+        #: Directed pairs that were tried.
+        self.candidates = candidates
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.nodes)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.src)
+
+    def edges(self) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
+        """Directed edges ``src -> dst`` and their weights."""
+        return self.src, self.dst, self.weight
+
+    def graph(self, extra: int = 0) -> sparse.csr_array:
+        n = self.n_nodes + extra
+        return sparse.csr_array((np.maximum(self.weight, 1e-12), (self.src, self.dst)), shape=(n, n))
+
+
+@dataclass
+class EdgeTest:
+    """The outcome of testing directed pairs by rollouts."""
+
+    successes: NDArray[np.int64]
+    mean_length: FloatArray
+    robot_steps: int
+    seconds: float
+
+    def kept(self, trials: int) -> NDArray[np.bool_]:
+        return self.successes == trials
+
+
+def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: FloatArray, trials: int,
+               rng: np.random.Generator, config: NavConfig, heading: FloatArray | None = None,
+               jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
+    """Roll out ``trials`` times from each ``a[k]`` to ``b[k]`` (all in one batch) and
+    count the successes. ``heading`` fixes the start headings (default: uniform per
+    trial); where ``jitter`` holds, each trial starts uniformly within the goal tolerance
+    of ``a[k]`` (at ``a[k]`` itself where that spot is not free)."""
+    m = len(a)
+    t0 = time.perf_counter()
+    if m == 0:
+        return EdgeTest(np.zeros(0, dtype=np.int64), np.zeros(0), 0, 0.0)
+    rep_a = np.repeat(np.asarray(a, dtype=np.float64).reshape(-1, 2), trials, axis=0)
+    rep_b = np.repeat(np.asarray(b, dtype=np.float64).reshape(-1, 2), trials, axis=0)
+    h = rng.uniform(-np.pi, np.pi, m * trials) if heading is None else np.repeat(heading, trials)
+    radius = config.robot.goal_tolerance * np.sqrt(rng.random(m * trials))
+    angle = rng.uniform(-np.pi, np.pi, m * trials)
+    moved = rep_a + radius[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+    use = np.repeat(np.broadcast_to(jitter, (m,)), trials) & ~floors.collides(moved, floor)
+    rep_a = np.where(use[:, None], moved, rep_a)
+    res = rollout(policy, floors, floor, np.column_stack([rep_a, h]), rep_b, rng, config)
+    ok = res.reached.reshape(m, trials)
+    lengths = np.where(ok, res.length.reshape(m, trials), 0.0)
+    successes = ok.sum(axis=1)
+    mean = np.where(successes > 0, lengths.sum(axis=1) / np.maximum(successes, 1), np.inf)
+    return EdgeTest(successes, mean, int(res.steps.sum()), time.perf_counter() - t0)
+
+
+class PRMRL:
+    """PRM-RL on one floor (a :class:`GridWorld`), with a navigation policy."""
+
+    name = "prm-rl"
+
+    def __init__(self, world: GridWorld, policy: NavPolicy, config: PRMRLConfig | None = None,
+                 floors: FloorSet | None = None):
+        if not isinstance(world, GridWorld) or world.dim != 2:
+            raise CprmInputError(f"prm-rl plans on 2D occupancy grids (ROS maps), got {world!r}", field="world")
+        self.world = world
+        self.policy = policy
+        self.config = PRMRLConfig.from_config(config)
+        self.sim_config = policy.config if self.config.noise else _noise_free(policy.config)
+        self.floors = floors or FloorSet([world], policy.config.robot.radius, self.config.node_margin)
+        self.rng = np.random.default_rng(self.config.seed)
+        self.roadmap_: PolicyRoadmap | None = None
+        self.build_: BuildInfo | None = None
+        self.stats = {"rollouts": 0, "robot_steps": 0}
+
+    def _candidates(self, a: FloatArray, b: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Index pairs (into ``a``, ``b``) within ``max_edge_length`` and in one region."""
+        pairs = cKDTree(a).query_ball_tree(cKDTree(b), self.config.max_edge_length)
+        i = np.repeat(np.arange(len(a)), [len(p) for p in pairs]).astype(np.intp)
+        j = np.concatenate([np.asarray(p, dtype=np.intp) for p in pairs]) if pairs else np.zeros(0, dtype=np.intp)
+        ra, rb = self.floors.region(a, 0), self.floors.region(b, 0)
+        keep = (ra[i] == rb[j]) & (ra[i] >= 0)
+        return i[keep], j[keep]
+
+    def _test(self, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
+              jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
+        t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter)
+        self.stats["rollouts"] += len(a) * self.config.trials
+        self.stats["robot_steps"] += t.robot_steps
+        return t
+
+    def build(self) -> PRMRL:
+        """Sample the nodes and keep the candidate edges every rollout completes."""
+        t0 = time.perf_counter()
+        nodes, _ = self.floors.sample_starts(self.rng, 0, self.config.n)
+        t1 = time.perf_counter()
+        i, j = self._candidates(nodes, nodes)
+        off = i != j
+        i, j = i[off], j[off]
+        test = self._test(nodes[i], nodes[j])
+        keep = test.kept(self.config.trials)
+        t2 = time.perf_counter()
+        self.roadmap_ = PolicyRoadmap(nodes, i[keep], j[keep], test.mean_length[keep], len(i))
+        free = float(self.floors.free_count[0]) * self.world.resolution ** 2
+        # PRM-RL has no PRM* radius: the link radius is max_edge_length, gamma unused (0).
+        self.build_ = BuildInfo(self.config.max_edge_length, None, free, 0.0,
+                                {"prepare": 0.0, "sample": t1 - t0, "connect": t2 - t1, "build": t2 - t0})
+        return self
+
+    def check_endpoint(self, state: ArrayLike, what: str) -> FloatArray:
+        s = np.asarray(state, dtype=np.float64).ravel()
+        if s.shape not in ((2,), (3,)) or not np.all(np.isfinite(s)):
+            raise CprmInputError(f"{what} must be 2 finite numbers x,y (or x,y,heading), got {s.tolist()}", field=what)
+        if self.floors.collides(s[:2], 0)[0]:
+            raise CprmInputError(f"{what} {s.tolist()} is in collision for the robot of radius "
+                                 f"{self.floors.robot_radius} m (or off the map)", field=what)
+        return s
+
+    def plan(self, start: ArrayLike, goal: ArrayLike) -> PlanResult:
+        """Link start and goal by rollouts, then search the directed roadmap."""
+        t0 = time.perf_counter()
+        s = self.check_endpoint(start, "start")
+        g = self.check_endpoint(goal, "goal")
+        if self.roadmap_ is None:
+            self.build()
+        assert self.roadmap_ is not None and self.build_ is not None
+        rm, c = self.roadmap_, self.config
+        n = rm.n_nodes
+        ends = np.vstack([s[:2], g[:2]])
+        # start -> nodes (and straight to the goal), nodes -> goal
+        _, js = self._candidates(ends[:1], np.vstack([rm.nodes, g[None, :2]]))
+        ig, _ = self._candidates(rm.nodes, ends[1:])
+        a = np.vstack([np.repeat(s[None, :2], len(js), axis=0), rm.nodes[ig]])
+        b = np.vstack([np.vstack([rm.nodes, g[None, :2]])[js], np.repeat(g[None, :2], len(ig), axis=0)])
+        heading = None
+        if len(s) == 3:  # a start heading is given: its rollouts start with it; others draw one
+            heading = np.concatenate([np.full(len(js), s[2]), self.rng.uniform(-np.pi, np.pi, len(ig))])
+        # the robot stands exactly at the start; it arrives at nodes within the tolerance
+        test = self._test(a, b, heading, jitter=np.arange(len(a)) >= len(js))
+        keep = test.kept(c.trials)
+        src = np.concatenate([np.full(len(js), n), ig])  # n = start, n + 1 = goal
+        dst = np.concatenate([np.where(js == n, n + 1, js), np.full(len(ig), n + 1)])
+        tl1 = time.perf_counter()
+        w = np.concatenate([rm.weight, np.linalg.norm(b[keep] - a[keep], axis=1)])
+        graph = sparse.csr_array((np.maximum(w, 1e-12), (np.concatenate([rm.src, src[keep]]),
+                                                         np.concatenate([rm.dst, dst[keep]]))), shape=(n + 2, n + 2))
+        dist, pred = csgraph.dijkstra(graph, directed=True, indices=n, return_predecessors=True)
+        cost = float(dist[n + 1])
+        path = np.zeros((0, 2))
+        if math.isfinite(cost):
+            order = [n + 1]
+            while order[-1] != n:
+                order.append(int(pred[order[-1]]))
+            states = np.vstack([rm.nodes, s[None, :2], g[None, :2]])
+            path = states[order[::-1]]
+        tq = time.perf_counter()
+        b_t = self.build_.timings
+        timings = {**b_t, "link": tl1 - t0, "search": tq - tl1, "query": tq - t0, "total": b_t["build"] + tq - t0}
+        return PlanResult(self.name, math.isfinite(cost), cost, path, timings, rm, self.build_,  # type: ignore[arg-type]
+                          dict(self.stats))
+
+
+def _noise_free(config: NavConfig) -> NavConfig:
+    import dataclasses
+
+    return dataclasses.replace(config, noise=NoiseConfig.none())
+

@@ -1,0 +1,191 @@
+"""The batched navigation simulator: B unicycle discs on packed floors, one call a step.
+
+Everything is arrays over robots, so a step costs a few numpy operations plus two
+compiled loops (clearance and lidar), whatever B is. Episodes are per robot: a robot
+that reaches its goal, hits a wall or runs out of time is *done*, and the caller resets
+the robots it chooses (:meth:`NavSim.reset`), as a vectorized RL environment does.
+
+Dynamics: the noisy command ``(v, w)`` is held for ``dt``; the pose moves along the arc
+(midpoint rule, exact for straight lines). Collision is tested at the end of each step:
+a step moves at most ``v_max * dt = 0.2`` m, under the disc's diameter, so the disc
+cannot pass through a wall between two tests.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cprm.errors import CprmInputError
+from cprm.nav.config import NavConfig
+from cprm.nav.floors import FloatArray, FloorSet
+
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass
+class StepResult:
+    """What one step returns, per robot."""
+
+    observation: NDArray[np.float32]
+    reward: FloatArray
+    reached: BoolArray
+    collided: BoolArray
+    timed_out: BoolArray
+
+    @property
+    def done(self) -> BoolArray:
+        return self.reached | self.collided | self.timed_out
+
+
+def wrap_angle(a: FloatArray) -> FloatArray:
+    """Angles in ``[-pi, pi)``."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+class NavSim:
+    """``batch`` robots on ``floors``; the state lives in public arrays of length B."""
+
+    def __init__(self, floors: FloorSet, config: NavConfig | None = None, batch: int = 1,
+                 rng: np.random.Generator | int | None = None):
+        self.floors = floors
+        self.config = config or NavConfig()
+        if abs(self.config.robot.radius - floors.robot_radius) > 1e-12:
+            raise CprmInputError(f"the floors were prepared for radius {floors.robot_radius}, the robot has "
+                                 f"{self.config.robot.radius}", field="radius")
+        if isinstance(batch, bool) or not isinstance(batch, (int, np.integer)) or batch < 1:
+            raise CprmInputError(f"batch must be an integer >= 1, got {batch!r}", field="batch")
+        self.batch = int(batch)
+        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.angles = self.config.lidar.angles()
+        b = self.batch
+        self.floor = np.zeros(b, dtype=np.int64)
+        self.pose = np.zeros((b, 3))
+        self.goal = np.zeros((b, 2))
+        #: The goal as the robot believes it (noisy, drawn per goal).
+        self.goal_estimate = np.zeros((b, 2))
+        self.last_action = np.zeros((b, 2))
+        self.steps = np.zeros(b, dtype=np.int64)
+        self.step_limit = np.ones(b, dtype=np.int64)
+        self._distance = np.zeros(b)
+
+    # -- episodes ---------------------------------------------------------------------
+
+    def reset(self, which: NDArray[np.intp] | BoolArray, pose: FloatArray, goal: FloatArray,
+              floor: NDArray[np.int64] | int | None = None) -> None:
+        """Start new episodes for robots ``which`` (indices or a mask) at ``pose[k, 3]``
+        towards ``goal[k, 2]``, optionally on other floors."""
+        idx = np.flatnonzero(which) if np.asarray(which).dtype == np.bool_ else np.asarray(which, dtype=np.intp)
+        if idx.size == 0:
+            return
+        if floor is not None:
+            self.floor[idx] = floor
+        self.pose[idx] = np.asarray(pose, dtype=np.float64).reshape(-1, 3)
+        self.goal[idx] = np.asarray(goal, dtype=np.float64).reshape(-1, 2)
+        noise = self.config.noise.goal_std
+        self.goal_estimate[idx] = self.goal[idx] + (self.rng.normal(0.0, noise, (idx.size, 2)) if noise else 0.0)
+        self.last_action[idx] = 0.0
+        self.steps[idx] = 0
+        self._distance[idx] = np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1)
+        self.step_limit[idx] = self.time_limit(self._distance[idx])
+
+    def retarget(self, which: NDArray[np.intp], goal: FloatArray) -> None:
+        """Give robots ``which`` a new goal without stopping them (the next waypoint of
+        a path): the pose and last command stay, the step count and time limit restart."""
+        idx = np.asarray(which, dtype=np.intp)
+        if idx.size == 0:
+            return
+        self.goal[idx] = np.asarray(goal, dtype=np.float64).reshape(-1, 2)
+        noise = self.config.noise.goal_std
+        self.goal_estimate[idx] = self.goal[idx] + (self.rng.normal(0.0, noise, (idx.size, 2)) if noise else 0.0)
+        self.steps[idx] = 0
+        self._distance[idx] = np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1)
+        self.step_limit[idx] = self.time_limit(self._distance[idx])
+
+    def time_limit(self, distance: FloatArray) -> NDArray[np.int64]:
+        """Steps an episode over ``distance`` metres may take."""
+        c = self.config
+        seconds = c.time_factor * np.asarray(distance) / c.robot.v_max + c.time_slack
+        return np.ceil(seconds / c.robot.dt).astype(np.int64)
+
+    def sample_episodes(self, which: NDArray[np.intp], distance_lo: FloatArray | float, distance_hi: FloatArray | float,
+                        floor: NDArray[np.int64] | None = None) -> BoolArray:
+        """Reset robots ``which`` to random starts (random headings) and reachable goals
+        at straight-line distances in ``[lo, hi]``; returns which found such a goal."""
+        idx = np.asarray(which, dtype=np.intp)
+        f = self.floor[idx] if floor is None else np.asarray(floor, dtype=np.int64)
+        xy, cells = self.floors.sample_starts(self.rng, f, idx.size)
+        goal, found = self.floors.sample_goals(self.rng, f, cells, distance_lo, distance_hi)
+        heading = self.rng.uniform(-np.pi, np.pi, idx.size)
+        self.reset(idx, np.column_stack([xy, heading]), goal, f)
+        return found
+
+    # -- sensing ----------------------------------------------------------------------
+
+    def observe(self, which: NDArray[np.intp] | None = None) -> NDArray[np.float32]:
+        """Observations ``float32[k, rays + 5]``: noisy ranges over ``max_range``, the
+        goal's distance over ``goal_scale`` and the cosine and sine of its bearing in
+        the (noisy) estimated robot frame, and the last command over its limits."""
+        c = self.config
+        idx = np.arange(self.batch) if which is None else np.asarray(which, dtype=np.intp)
+        k = idx.size
+        pose = self.pose[idx]
+        ranges = self.floors.lidar(pose, self.floor[idx], self.angles, c.lidar.max_range, c.lidar.exact)
+        n = c.noise
+        if n.lidar_std:
+            ranges = ranges + self.rng.normal(0.0, n.lidar_std, ranges.shape)
+        estimate = pose
+        if n.position_std or n.heading_std:
+            estimate = pose + self.rng.normal(0.0, 1.0, (k, 3)) * np.array([n.position_std, n.position_std, n.heading_std])
+        rel = self.goal_estimate[idx] - estimate[:, :2]
+        dist = np.linalg.norm(rel, axis=1)
+        bearing = np.arctan2(rel[:, 1], rel[:, 0]) - estimate[:, 2]
+        obs = np.empty((k, c.observation_size), dtype=np.float32)
+        obs[:, : c.lidar.rays] = np.clip(ranges, 0.0, c.lidar.max_range) / c.lidar.max_range
+        obs[:, -5] = np.minimum(dist / c.goal_scale, 2.0)
+        obs[:, -4] = np.cos(bearing)
+        obs[:, -3] = np.sin(bearing)
+        obs[:, -2] = self.last_action[idx, 0] / c.robot.v_max
+        obs[:, -1] = self.last_action[idx, 1] / c.robot.w_max
+        return obs
+
+    # -- dynamics ---------------------------------------------------------------------
+
+    def step(self, action: FloatArray, which: NDArray[np.intp] | None = None) -> StepResult:
+        """Apply commands ``action[k, 2]`` (v, w; clipped to the limits, then noised) to
+        robots ``which`` (all by default) for one ``dt``, and observe them again."""
+        c, r = self.config, self.config.robot
+        idx = np.arange(self.batch) if which is None else np.asarray(which, dtype=np.intp)
+        a = np.asarray(action, dtype=np.float64).reshape(idx.size, 2)
+        if not np.all(np.isfinite(a)):
+            raise CprmInputError("actions must be finite numbers")
+        v = np.clip(a[:, 0], 0.0, r.v_max)
+        w = np.clip(a[:, 1], -r.w_max, r.w_max)
+        self.last_action[idx] = np.column_stack([v, w])
+        if c.noise.v_std:
+            v = np.clip(v + self.rng.normal(0.0, c.noise.v_std, idx.size), 0.0, r.v_max)
+        if c.noise.w_std:
+            w = np.clip(w + self.rng.normal(0.0, c.noise.w_std, idx.size), -r.w_max, r.w_max)
+        pose = self.pose[idx]
+        mid = pose[:, 2] + 0.5 * w * r.dt
+        pose[:, 0] += v * r.dt * np.cos(mid)
+        pose[:, 1] += v * r.dt * np.sin(mid)
+        pose[:, 2] = wrap_angle(pose[:, 2] + w * r.dt)
+        self.pose[idx] = pose
+        self.steps[idx] += 1
+
+        clear = self.floors.clearance(pose[:, :2], self.floor[idx])
+        collided = clear < r.radius
+        dist = np.linalg.norm(self.goal[idx] - pose[:, :2], axis=1)
+        reached = (dist <= r.goal_tolerance) & ~collided
+        timed_out = (self.steps[idx] >= self.step_limit[idx]) & ~reached & ~collided
+
+        rw = c.reward
+        reward = rw.progress * (self._distance[idx] - dist)
+        reward -= rw.clearance * np.clip(rw.clearance_margin - (clear - r.radius), 0.0, rw.clearance_margin)
+        reward -= rw.step + rw.turn * np.abs(w) / r.w_max
+        reward += np.where(reached, rw.goal, 0.0) + np.where(collided, rw.collision, 0.0)
+        self._distance[idx] = dist
+        return StepResult(self.observe(idx), reward, reached, collided, timed_out)

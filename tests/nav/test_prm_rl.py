@@ -1,0 +1,141 @@
+"""PRM-RL: the edge rule (kept exactly when every rollout succeeds), directed edges,
+queries, and path execution, with a scripted straight-line policy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cprm.errors import CprmInputError
+from cprm.nav import prm_rl
+from cprm.nav.config import NavConfig, NoiseConfig, RobotConfig
+from cprm.nav.floors import FloorSet
+from cprm.nav.prm_rl import PRMRL, PRMRLConfig, verify_edges
+from cprm.nav.rollout import RolloutResult, execute_path
+from nav.helpers import grid, room, scripted_policy
+
+
+def pillar_room():
+    cells = room(80, 50)
+    cells[35:45, 20:30] = 100  # a 1 m pillar in the middle
+    return grid(cells)
+
+
+#: Tests use a tight goal tolerance, so that trial starts (within it of a node) and
+#: arrivals (within it of the goal) stay close to the straight segment.
+TOLERANCE = 0.1
+
+
+def straight_policy():
+    return scripted_policy(NavConfig(robot=RobotConfig(goal_tolerance=TOLERANCE), noise=NoiseConfig.none()))
+
+
+def segment_clear(world, radius, a, b, samples=200):
+    """Whether the disc swept straight from a to b stays off blocked cells."""
+    fs = FloorSet([world], radius, margin=0.0)
+    t = np.linspace(0.0, 1.0, samples)[:, None]
+    return not fs.collides(a + t * (b - a), 0).any()
+
+
+def test_edge_is_kept_exactly_when_every_trial_succeeds(monkeypatch):
+    outcomes = np.array([[True] * 20, [True] * 19 + [False], [False] * 20, [True] * 20])
+
+    def fake_rollout(policy, floors, floor, start, goal, rng, config):
+        n = len(start)
+        assert n == outcomes.size
+        return RolloutResult(outcomes.ravel(), ~outcomes.ravel(), np.ones(n, dtype=np.int64), np.full(n, 2.0))
+
+    monkeypatch.setattr(prm_rl, "rollout", fake_rollout)
+    pol = scripted_policy()
+    fs = FloorSet([grid(room())], 0.3)
+    t = verify_edges(pol, fs, 0, np.zeros((4, 2)), np.ones((4, 2)), 20, np.random.default_rng(0), pol.config)
+    np.testing.assert_array_equal(t.successes, [20, 19, 0, 20])
+    np.testing.assert_array_equal(t.kept(20), [True, False, False, True])
+    np.testing.assert_allclose(t.mean_length[[0, 1, 3]], 2.0)
+
+
+def test_straight_line_policy_keeps_the_edges_that_miss_the_pillar():
+    world = pillar_room()
+    pol = straight_policy()
+    planner = PRMRL(world, pol, PRMRLConfig(n=40, seed=1, max_edge_length=4.0, trials=3, noise=False)).build()
+    rm = planner.roadmap_
+    assert rm is not None and rm.n_edges > 0
+    kept = set(zip(rm.src.tolist(), rm.dst.tolist()))
+    nodes = rm.nodes
+    d = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
+    for i in range(rm.n_nodes):
+        for j in range(rm.n_nodes):
+            if i == j or d[i, j] > 4.0 - 0.05:
+                continue
+            # every trial's line lies within the tolerance of the segment (plus slack for
+            # the heading error it drives with), and stops within the tolerance of j
+            clear = segment_clear(world, 0.3 + TOLERANCE + 0.05, nodes[i], nodes[j])
+            u = (nodes[j] - nodes[i]) / d[i, j]
+            blocked = not segment_clear(world, 0.3 - TOLERANCE - 0.05, nodes[i], nodes[j] - (TOLERANCE + 0.05) * u)
+            if clear:
+                assert (i, j) in kept, (i, j)
+            if blocked:
+                assert (i, j) not in kept, (i, j)
+    # edges weigh their straight-line length; the policy drove it less the goal tolerance
+    # (within one 0.2 m step), turning in place first
+    length = np.linalg.norm(nodes[rm.dst] - nodes[rm.src], axis=1)
+    np.testing.assert_allclose(rm.weight, length)
+    far = length > 0.5
+    assert np.all(np.abs(rm.driven[far] - (length[far] - TOLERANCE)) <= TOLERANCE + 0.21)
+
+
+
+
+def test_edges_are_directed(monkeypatch):
+    world = grid(room())
+    pol = scripted_policy()
+    real = prm_rl.rollout
+
+    def east_only(policy, floors, floor, start, goal, rng, config):
+        res = real(policy, floors, floor, start, goal, rng, config)
+        res.reached[goal[:, 0] < start[:, 0] + 0.5] = False  # starts lie within 0.3 of their node
+        return res
+
+    monkeypatch.setattr(prm_rl, "rollout", east_only)
+    planner = PRMRL(world, pol, PRMRLConfig(n=30, seed=2, max_edge_length=3.0, trials=2, noise=False)).build()
+    rm = planner.roadmap_
+    assert rm.n_edges > 0
+    assert np.all(rm.nodes[rm.dst, 0] > rm.nodes[rm.src, 0])
+    # so a query west -> east succeeds and east -> west fails
+    assert planner.plan([0.8, 2.0], [5.2, 2.0]).success
+    assert not planner.plan([5.2, 2.0], [0.8, 2.0]).success
+
+
+def test_query_path_is_a_chain_of_kept_edges():
+    world = pillar_room()
+    pol = straight_policy()
+    planner = PRMRL(world, pol, PRMRLConfig(n=60, seed=3, max_edge_length=3.0, trials=10, noise=False))
+    res = planner.plan([1.0, 2.5], [7.0, 2.5])
+    assert res.success
+    np.testing.assert_allclose(res.path[0], [1.0, 2.5])
+    np.testing.assert_allclose(res.path[-1], [7.0, 2.5])
+    steps = np.diff(res.path, axis=0)
+    assert np.all(np.linalg.norm(steps, axis=1) <= 3.0 + 1e-9)
+    assert res.cost == pytest.approx(np.linalg.norm(steps, axis=1).sum())
+    for a, b in zip(res.path[:-1], res.path[1:]):  # the straight-line policy drove every leg
+        assert segment_clear(world, 0.28, a, b)
+    # the same roadmap serves a second query without rebuilding
+    build = res.timings["build"]
+    again = planner.plan([7.0, 2.5], [1.0, 2.5])
+    assert again.timings["build"] == build and again.success
+    # and execution of the path succeeds for the straight-line policy, noise-free
+    fs = planner.floors
+    ex = execute_path(pol, fs, 0, res.path, 5, np.random.default_rng(0))
+    assert ex.success_rate == 1.0 and np.all(ex.waypoint == len(res.path))
+
+
+def test_bad_endpoints_and_configs():
+    planner = PRMRL(pillar_room(), straight_policy(), PRMRLConfig(n=10, trials=1))
+    with pytest.raises(CprmInputError, match="start .* collision"):
+        planner.plan([4.0, 2.5], [7.0, 2.5])  # inside the pillar
+    with pytest.raises(CprmInputError, match="goal must be 2 finite"):
+        planner.plan([1.0, 2.5], [7.0])
+    with pytest.raises(CprmInputError, match="max_edge_length"):
+        PRMRLConfig(max_edge_length=0)
+    with pytest.raises(CprmInputError, match="trials"):
+        PRMRLConfig(trials=0)
