@@ -14,6 +14,7 @@ import pytest
 
 from cli_runner import run
 from cprm.cli import main
+from cprm.maps import map_path
 from cprm.worlds.box_io import load_box_world
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -414,7 +415,7 @@ def test_too_fine_resolution_and_absurd_bounds_are_rejected(tmp_path: Path, caps
 
 
 def test_plan_on_a_ros_map(tmp_path: Path, capsys) -> None:
-    ros = Path(__file__).parents[1] / "data" / "maps" / "tb3_world.yaml"
+    ros = map_path("tb3_world")
     out = tmp_path / "r.json"
     code, _, err = run(["plan", "--world", ros, "--start", "-2,-0.5", "--goal", "1.5,0.5", "--n", "1500", "--json", out], capsys)
     assert code == 0, err

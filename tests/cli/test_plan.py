@@ -10,12 +10,13 @@ import pytest
 
 from cli_runner import run
 from cprm.collision import CollisionChecker
+from cprm.maps import map_path
 from cprm.robots import RigidBody
 from cprm.spaces import BoxSpace
 from cprm.validation import validate_path
 from cprm.worlds import generate_world, load_world, save_world
 
-MAPS = Path(__file__).parents[1] / "data" / "maps"
+MAPS = map_path("tb3_world").parent  # the shipped real maps
 
 
 @pytest.fixture(scope="module")

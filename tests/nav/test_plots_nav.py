@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from nav.helpers import grid, room
 from PIL import Image
 
 from cprm.nav.evaluation import DistanceResult
 from cprm.nav.plots import plot_evaluation, plot_floor_plan
+from nav.helpers import grid, room
 
 
 def colour_share(path, rgb, tol=40):

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from cprm.errors import CprmInputError
+from cprm.maps import map_path
 from cprm.worlds.grid import GridWorld
 from cprm.worlds.grid_io import (
     load_grid,
@@ -22,7 +23,7 @@ from cprm.worlds.grid_io import (
     save_ros_map,
 )
 
-MAPS = Path(__file__).parents[1] / "data" / "maps"
+MAPS = map_path("tb3_world").parent  # the shipped real maps
 NAV2_KEYS = {"image", "mode", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"}
 
 
