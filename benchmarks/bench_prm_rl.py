@@ -19,7 +19,7 @@ from threadpoolctl import threadpool_limits
 
 from cprm.maps import load_map
 from cprm.nav.policy import load_policy
-from cprm.nav.prm_rl import PRMRL, PRMRLConfig
+from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 from cprm.nav.rollout import execute_path
 from cprm.worlds import generate_world
 

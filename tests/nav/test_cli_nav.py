@@ -130,6 +130,13 @@ total_timesteps = 256
     (["plan", "--planner", "prm-rl", "--world", "FLOOR", "--start", "0,0", "--goal", "3,3"], "start .* collision"),
     (["plan", "--planner", "prm-rl", "--world", "FLOOR", "--start", "1,1", "--goal", "2,2", "--trials", "0"],
      "--trials must be an integer >= 1"),
+    (["plan", "--planner", "prm-rl", "--world", "FLOOR", "--start", "1,1", "--goal", "2,2", "--model", "x"],
+     "--model does not apply to planner prm-rl"),
+    (["plan", "--planner", "prm-rl", "--world", "FLOOR", "--start", "1,1", "--goal", "2,2", "--robot-radius", "2"],
+     "--robot-radius does not apply"),
+    (["plan", "--planner", "uniform", "--world", "BOXES", "--trials", "3"], "--trials applies only to planner prm-rl"),
+    (["execute", "--world", "FLOOR", "--path", "BADPATH", "--seed", "-1"], "--seed"),
+    (["train-policy", "--out", "OUT", "--timesteps", "0"], "--timesteps"),
 ])
 def test_errors_are_one_line(argv, message, floor, policy_file, tmp_path, capsys):
     from cprm.worlds import generate_world, save_world
@@ -141,7 +148,8 @@ def test_errors_are_one_line(argv, message, floor, policy_file, tmp_path, capsys
     subs = {"FLOOR": str(floor), "BOXES": str(boxes), "BADPATH": str(tmp_path / "bad.csv"),
             "SHORT": str(tmp_path / "short.csv"), "missing.json": str(tmp_path / "missing.json")}
     argv = [subs.get(a, a) for a in argv]
-    if "--policy" not in argv:
+    argv = [str(tmp_path / "run") if a == "OUT" else a for a in argv]
+    if "--policy" not in argv and argv[0] != "train-policy" and argv[1:3] != ["--planner", "uniform"]:
         argv += ["--policy", str(policy_file)]
     code, _, err = run(argv, capsys)
     assert code == 2

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from cprm.errors import CprmInputError
-from cprm.nav import prm_rl
 from cprm.nav.config import NavConfig, NoiseConfig, RobotConfig
 from cprm.nav.floors import FloorSet
-from cprm.nav.prm_rl import PRMRL, PRMRLConfig, verify_edges
 from cprm.nav.rollout import RolloutResult, execute_path
+from cprm.planners import prm_rl
+from cprm.planners.prm_rl import PRMRL, PRMRLConfig, verify_edges
 from nav.helpers import grid, room, scripted_policy
 
 
@@ -139,3 +139,14 @@ def test_bad_endpoints_and_configs():
         PRMRLConfig(max_edge_length=0)
     with pytest.raises(CprmInputError, match="trials"):
         PRMRLConfig(trials=0)
+
+
+def test_endpoints_near_a_wall_are_linked():
+    """A start the robot fits at but too near a wall to be a node (0.35 m from it, nodes
+    keep 0.4 m) still links into the roadmap."""
+    planner = PRMRL(grid(room()), straight_policy(), PRMRLConfig(n=30, seed=4, max_edge_length=3.0, trials=2,
+                                                                 noise=False))
+    start = [0.45, 2.0]  # the west wall's face is at x = 0.1
+    assert planner.floors.clearance(np.array([start]), 0)[0] == pytest.approx(0.35)
+    res = planner.plan(start, [3.0, 2.0])
+    assert res.success and planner.stats["query_rollouts"] > 0

@@ -203,3 +203,17 @@ def test_bad_inputs():
         NavSim(open_floor(), quiet(), 1).step(np.array([[np.nan, 0.0]]))
     with pytest.raises(CprmInputError, match="fits"):
         FloorSet([grid(np.full((10, 10), 100, dtype=np.int8))], 0.3)
+
+
+def test_goals_stay_in_the_start_region_when_none_is_far_enough():
+    """A closet too small for any goal 3-5 m away: the fallback goal is still in the closet."""
+    cells = room(200, 200)
+    cells[20, :21] = 100  # a 1.9 m closet in the corner, closed off
+    cells[:21, 20] = 100
+    fs = FloorSet([grid(cells)], 0.3)
+    sim = NavSim(fs, quiet(), 200, 0)
+    xy, start_cells = fs.sample_starts(sim.rng, 0, 2000)
+    inside = np.flatnonzero((xy < 2.0).all(axis=1))[:50]
+    goals, found = fs.sample_goals(sim.rng, 0, start_cells[inside], 3.0, 5.0)
+    assert not found.any()
+    np.testing.assert_array_equal(fs.region(goals, 0), fs.region(xy[inside], 0))

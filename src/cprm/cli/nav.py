@@ -22,7 +22,7 @@ from cprm.io import check_figure_path, check_output_file, write_json
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="Run folder: checkpoint, log, and the best policy as policy.pt.")
 @click.option("--resume", is_flag=True, help="Continue the run in --out from its last checkpoint.")
-@click.option("--timesteps", type=int, default=None, help="Override the preset's total timesteps.")
+@click.option("--timesteps", type=click.IntRange(min=1), default=None, help="Override the preset's total timesteps.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def train_policy(preset: str, out_dir: str, resume: bool, timesteps: int | None, no_progress: bool) -> None:
     """Train the navigation policy with PPO (curriculum on goal distance, periodic evaluation)."""
@@ -54,8 +54,8 @@ def parse_distances(text: str) -> list[float]:
               help="Which of the preset's floor lists (test floors are never trained on).")
 @click.option("--floor", "floor_files", multiple=True, help="Evaluate on these floor files instead (repeatable).")
 @click.option("--distances", default="1,2.5,5,7.5,10", show_default=True, help="Goal distances (m).")
-@click.option("--episodes", type=int, default=200, show_default=True, help="Episodes per distance.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--episodes", type=click.IntRange(min=1), default=200, show_default=True, help="Episodes per distance.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--no-noise", is_flag=True, help="Evaluate without the noise model.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the results as JSON.")
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None,
@@ -131,8 +131,8 @@ def read_path(path: str) -> np.ndarray:
 @click.option("--world", "world_path", required=True, help="Floor plan (ROS map .yaml or grid .npz).")
 @click.option("--path", "path_file", required=True, help="Waypoints: a `cprm plan --json` file or x,y lines.")
 @click.option("--policy", default="office-ppo", show_default=True, help="Shipped policy name or a .pt file.")
-@click.option("--trials", type=int, default=20, show_default=True, help="Runs of the path, all at once.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--trials", type=click.IntRange(min=1), default=20, show_default=True, help="Runs of the path, all at once.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--no-noise", is_flag=True, help="Run without the noise model.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None, help="Draw the runs' traces.")
@@ -144,8 +144,6 @@ def execute(world_path: str, path_file: str, policy: str, trials: int, seed: int
     from cprm.nav.policy import load_policy
     from cprm.nav.rollout import execute_path
 
-    if trials < 1:
-        raise CprmInputError(f"--trials must be >= 1, got {trials}")
     if json_out:
         check_output_file(json_out)
     if plot_out:

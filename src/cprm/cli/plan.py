@@ -89,8 +89,8 @@ def summary(result: Any, connection: str) -> str:
                       "theta in radians), or the rod of the SE(3) one (states x,y,z,qw,qx,qy,qz; a unit quaternion)."),
     click.option("--robot-radius", type=float, default=None,
                  help="A disc robot of this radius (world units) instead of a point: obstacles grow by it."),
-    click.option("--policy", type=str, default="office-ppo", show_default=True,
-                 help="prm-rl: the navigation policy (shipped name or .pt file); its disc robot plans."),
+    click.option("--policy", type=str, default=None,
+                 help="prm-rl: the navigation policy (shipped name or .pt file; default office-ppo); its disc robot plans."),
     click.option("--max-edge-length", type=float, default=None,
                  help="prm-rl: longest edge tried, in metres (default 5)."),
     click.option("--trials", type=int, default=None,
@@ -102,7 +102,7 @@ def summary(result: Any, connection: str) -> str:
 def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: int, seed: int, connection: str,
          gamma_multiplier: float, query_connection: str | None, resolution: float | None, model: str | None,
          lam: float | None, gamma: float | None, time_limit: float, robot: str, robot_radius: float | None,
-         policy: str, max_edge_length: float | None, trials: int | None,
+         policy: str | None, max_edge_length: float | None, trials: int | None,
          json_out: str | None, save_roadmap: bool, plot_out: str | None) -> None:
     """Plan from start to goal in a world file."""
     if json_out:
@@ -114,8 +114,21 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
     if planner in LEARNED and model is None:
         raise CprmInputError(f"planner {planner} needs --model (a shipped model such as narrow2d-local, or a .pt file)")
     if planner in POLICY_METHODS:
+        unused = [flag for flag, given in (
+            ("--robot", robot != "point"), ("--robot-radius", robot_radius is not None), ("--model", model is not None),
+            ("--lam", lam is not None), ("--candidates-per-sample", gamma is not None),
+            ("--connection", connection != "radius"), ("--gamma-multiplier", gamma_multiplier != 1.1),
+            ("--query-connection", query_connection is not None), ("--resolution", resolution is not None),
+            ("--time-limit", time_limit != 1.0)) if given]
+        if unused:
+            raise CprmInputError(f"{unused[0]} does not apply to planner prm-rl: its robot is the policy's disc and "
+                                 "its edges are policy rollouts")
         return plan_with_policy(world_path, start, goal, n, seed, policy, max_edge_length, trials, json_out,
                                 save_roadmap, plot_out)
+    policy_only = [flag for flag, value in (("--policy", policy), ("--max-edge-length", max_edge_length),
+                                            ("--trials", trials)) if value is not None]
+    if policy_only:
+        raise CprmInputError(f"{policy_only[0]} applies only to planner prm-rl")
     n = 2000 if n is None else n
     rcfg = RoadmapConfig(connection=connection, gamma_multiplier=gamma_multiplier)  # type: ignore[arg-type]
     fields: dict[str, Any] = dict(n=n, seed=seed, roadmap=rcfg)
@@ -174,12 +187,12 @@ def draw(out: str, world: World, checker: CollisionChecker, result: Any, planner
               robot=checker.robot)
 
 
-def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: int | None, seed: int, policy: str,
+def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: int | None, seed: int, policy: str | None,
                      max_edge_length: float | None, trials: int | None, json_out: str | None, save_roadmap: bool,
                      plot_out: str | None) -> None:
     """``cprm plan --planner prm-rl``: a PRM-RL roadmap on a floor (ROS map or grid)."""
     from cprm.nav.policy import load_policy
-    from cprm.nav.prm_rl import PRMRLConfig
+    from cprm.planners.prm_rl import PRMRLConfig
     from cprm.worlds.grid import GridWorld
 
     extra: dict[str, Any] = {k: v for k, v in (("n", n), ("max_edge_length", max_edge_length), ("trials", trials))
@@ -189,6 +202,7 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
     if not isinstance(world, GridWorld) or world.dim != 2:
         raise CprmInputError(f"{world_path}: planner prm-rl needs a 2D floor plan (a ROS map .yaml or a grid .npz)")
     s, g, where = endpoints(world, start, goal, world_path)
+    policy = policy or "office-ppo"
     nav = load_policy(policy)
     chosen = make("prm-rl", CollisionChecker.point_robot(world), config, policy=nav)
     try:
@@ -210,10 +224,11 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
         status = f"cost {result.cost:.2f} m" if result.success else "no path"
         plot_floor_plan(plot_out, world, rm.nodes, np.column_stack([i, j]), result.path, s, g,
                         f"prm-rl, n={config.n}, {config.trials} trials per edge, seed={seed}: {status}")
-    t = result.timings
+    t, st = result.timings, result.collision_stats
     head = f"path found, cost {result.cost:.2f} m, {len(result.path)} waypoints" if result.success else "no path found"
     click.echo(f"{head}; roadmap {rm.n_nodes} nodes, {rm.n_edges} directed edges of {rm.candidates} candidates "
                f"(edges up to {config.max_edge_length:g} m, {config.trials} rollouts each); "
-               f"{result.collision_stats['rollouts']} rollouts, {result.collision_stats['robot_steps']} robot-steps; "
+               f"rollouts: {st['build_rollouts']:,} building ({st['build_robot_steps']:,} robot-steps), "
+               f"{st['query_rollouts']:,} linking start and goal; "
                f"build {t['build']:.1f} s + query {t['query']:.1f} s")
     sys.exit(0 if result.success else 1)

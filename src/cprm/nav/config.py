@@ -62,7 +62,8 @@ class LidarConfig:
         import numpy as np
 
         half = math.radians(self.fov_deg) / 2
-        return np.linspace(-half, half, self.rays)
+        # a full circle would put the first and last beam on the same direction
+        return np.linspace(-half, half, self.rays, endpoint=self.fov_deg < 360)
 
 
 @dataclass
@@ -129,8 +130,18 @@ class NavConfig:
         for name, cls in (("robot", RobotConfig), ("lidar", LidarConfig), ("noise", NoiseConfig),
                           ("reward", RewardConfig)):
             if isinstance(getattr(self, name), dict):
-                setattr(self, name, cls(**getattr(self, name)))
+                try:
+                    setattr(self, name, cls(**getattr(self, name)))
+                except TypeError as exc:
+                    raise CprmInputError(f"{name}: {exc}", field=name) from None
+            if not isinstance(getattr(self, name), cls):
+                raise CprmInputError(f"{name} must be a {cls.__name__} or a table of its fields", field=name)
         _positive(self, "goal_scale", "time_factor", "time_slack")
+        r = self.robot
+        if r.v_max * r.dt >= 2 * r.radius:
+            raise CprmInputError(f"a step moves up to v_max * dt = {r.v_max * r.dt:g} m, not under the robot's diameter "
+                                 f"{2 * r.radius:g} m, so it could pass through a thin wall between collision tests",
+                                 field="v_max")
 
     @property
     def observation_size(self) -> int:

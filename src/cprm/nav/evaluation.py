@@ -70,7 +70,8 @@ def evaluate_policy(policy: NavPolicy, floors: FloorSet, distances: list[float],
         m = int(sel.sum())
         ok = sel & res.reached
         t = float(np.mean(res.steps[ok]) * cfg.robot.dt) if ok.any() else float("nan")
-        ratio = float(np.mean(res.length[ok]) / d) if ok.any() else float("nan")
+        straight = np.linalg.norm(g_all[ok] - s_all[ok, :2], axis=1)
+        ratio = float(np.mean(res.length[ok] / straight)) if ok.any() else float("nan")
         out.append(DistanceResult(float(d), m, _rate(res.reached, sel), _rate(res.collided, sel),
                                   _rate(res.timed_out, sel), t, ratio, int((sel & sight).sum()),
                                   _rate(res.reached, sel & sight), _rate(res.reached, sel & ~sight)))

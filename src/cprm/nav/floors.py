@@ -62,8 +62,9 @@ class FloorSet:
     def _free_cells(self) -> None:
         """Per floor: the cells whose centre clears the robot by ``margin`` (where starts
         and goals are drawn), and a label of the region (4-connected, through centres
-        that clear the robot) each lies in, as a flat table aligned with ``blocked``."""
-        centres, labels, tables = [], [], []
+        that clear the robot) each lies in, as flat tables aligned with ``blocked``: one
+        for the free cells, one for every cell whose centre clears the robot."""
+        centres, labels, tables, passable = [], [], [], []
         for f, w in enumerate(self.worlds):
             c = w.cell_centers().reshape(-1, 2)
             clear = self.clearance(c, np.full(len(c), f))
@@ -73,9 +74,13 @@ class FloorSet:
             centres.append(c[keep])
             labels.append(region[keep])
             tables.append(np.where(keep, region, -1))
+            passable.append(region)
         self.free_xy = np.concatenate(centres)
         self.free_region = np.concatenate(labels)
         self.region_table = np.concatenate(tables)
+        self.passable_region = np.concatenate(passable)
+        self._by_region = np.argsort(self.free_region, kind="stable")
+        self._sorted_region = self.free_region[self._by_region]
         self.free_count = np.array([len(c) for c in centres], dtype=np.int64)
         self.free_start = np.concatenate([[0], np.cumsum(self.free_count)[:-1]]).astype(np.int64)
         empty = [self.worlds[f] for f in np.flatnonzero(self.free_count == 0)]
@@ -130,24 +135,44 @@ class FloorSet:
         return kernels.lidar_sphere_traced(x, y, h, ids, self.blocked, self.field, self.offset, self.nx, self.ny,
                                            self.res, self.ox, self.oy, a, float(max_range))
 
-    def region(self, xy: FloatArray, floor: ArrayLikeInt) -> NDArray[np.int64]:
+    def region(self, xy: FloatArray, floor: ArrayLikeInt, margin: bool = True) -> NDArray[np.int64]:
         """The region label of each point's cell, -1 where its centre does not clear the
-        robot by ``margin`` (or lies off the grid); equal labels are joined for the robot."""
+        robot by ``margin`` (or lies off the grid); equal labels are joined for the robot.
+
+        ``margin=False`` labels any point the robot fits at (a start or goal a user gives):
+        its own cell's region, or, when that centre is too near a wall, the region of the
+        first of its eight neighbours that has one.
+        """
         p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         ids = self._floor_ids(floor, len(p))
-        res = self.res[ids, None]
-        cell = np.floor((p - np.column_stack([self.ox[ids], self.oy[ids]])) / res).astype(np.int64)
+        cell = np.floor((p - np.column_stack([self.ox[ids], self.oy[ids]])) / self.res[ids, None]).astype(np.int64)
+        table = self.region_table if margin else self.passable_region
+        out = self._lookup(table, ids, cell)
+        if not margin:
+            for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
+                todo = out < 0
+                if not todo.any():
+                    break
+                out[todo] = self._lookup(table, ids[todo], cell[todo] + [dx, dy])
+        return out
+
+    def _lookup(self, table: NDArray[np.int64], ids: NDArray[np.int64], cell: NDArray[np.int64]) -> NDArray[np.int64]:
         inside = (cell >= 0).all(axis=1) & (cell[:, 0] < self.nx[ids]) & (cell[:, 1] < self.ny[ids])
         flat = self.offset[ids] + np.where(inside, cell[:, 0] * self.ny[ids] + cell[:, 1], 0)
-        return np.where(inside, self.region_table[flat], -1)
+        return np.where(inside, table[flat], -1)
 
     def sample_starts(self, rng: np.random.Generator, floor: ArrayLikeInt, n: int) -> tuple[FloatArray, IntArray]:
         """``n`` free positions on the given floors, and the index of each one's cell in
-        the free-cell list. Positions are cell centres jittered within a quarter cell."""
+        the free-cell list. Positions are cell centres jittered (see :meth:`_jitter`)."""
         ids = self._floor_ids(floor, n)
         k = self.free_start[ids] + np.floor(rng.random(n) * self.free_count[ids]).astype(np.int64)
-        jitter = (rng.random((n, 2)) - 0.5) * 0.5 * self.res[ids, None]
-        return self.free_xy[k] + jitter, k
+        return self.free_xy[k] + self._jitter(rng, ids), k
+
+    def _jitter(self, rng: np.random.Generator, ids: NDArray[np.int64]) -> FloatArray:
+        """Offsets from a cell centre, within a quarter cell and little enough that the
+        point still clears the robot (each axis within ``margin / 2``)."""
+        half = np.minimum(0.25 * self.res[ids], 0.5 * self.margin)[:, None]
+        return (2.0 * rng.random((len(ids), 2)) - 1.0) * half
 
     def sample_goals(self, rng: np.random.Generator, floor: ArrayLikeInt, start_cells: IntArray,
                      distance_lo: FloatArray | float, distance_hi: FloatArray | float,
@@ -155,8 +180,8 @@ class FloorSet:
         """A goal per start, in the start's region, at a straight-line distance within
         ``[distance_lo, distance_hi]`` from the start's cell centre: ``tries`` candidates at
         uniform distances and directions, the first that lands on a free cell of the
-        region wins. The mask says which found one; the rest get a random cell of their
-        region as a fallback."""
+        region wins. The mask says which found one; the rest get a random free cell of
+        their own region instead, at whatever distance."""
         n = len(start_cells)
         ids = self._floor_ids(floor, n)
         lo = np.broadcast_to(np.asarray(distance_lo, dtype=np.float64), (n,))
@@ -175,10 +200,11 @@ class FloorSet:
         found = ok.any(axis=1)
         goal = centre[np.arange(n), ok.argmax(axis=1)]
         miss = np.flatnonzero(~found)
-        if miss.size:  # fall back to any free cell of the region
-            pool = self.free_start[ids[miss], None] + np.floor(
-                rng.random((miss.size, 256)) * self.free_count[ids[miss], None]).astype(np.int64)
-            same = self.free_region[pool] == self.free_region[start_cells[miss], None]
-            goal[miss] = self.free_xy[pool[np.arange(miss.size), same.argmax(axis=1)]]
-        jitter = (rng.random((n, 2)) - 0.5) * 0.5 * self.res[ids, None]
+        if miss.size:  # fall back to a random free cell of the start's own region
+            label = self.free_region[start_cells[miss]]
+            first = np.searchsorted(self._sorted_region, label, side="left")
+            count = np.searchsorted(self._sorted_region, label, side="right") - first
+            pick = first + np.floor(rng.random(miss.size) * count).astype(np.int64)
+            goal[miss] = self.free_xy[self._by_region[pick]]
+        jitter = self._jitter(rng, ids)
         return goal + jitter, found

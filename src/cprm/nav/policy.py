@@ -82,7 +82,10 @@ class NavPolicy:
         """The actor of an SB3 PPO ``MlpPolicy`` (its policy branch and action head)."""
         kwargs = model.policy.net_arch if hasattr(model.policy, "net_arch") else {}
         hidden = list(kwargs["pi"] if isinstance(kwargs, dict) else kwargs)
-        activation = "tanh" if model.policy.activation_fn is nn.Tanh else "relu"
+        names = {cls: name for name, cls in ACTIVATIONS.items()}
+        if model.policy.activation_fn not in names:
+            raise CprmInputError(f"the SB3 model's activation {model.policy.activation_fn.__name__} has no cprm name")
+        activation = names[model.policy.activation_fn]
         actor = build_actor(config.observation_size, hidden, activation)
         linears = [m for m in model.policy.mlp_extractor.policy_net if isinstance(m, nn.Linear)]
         linears.append(model.policy.action_net)
@@ -144,10 +147,13 @@ def load_policy(name_or_path: str | Path) -> NavPolicy:
     for key in ("config", "hidden", "activation", "state_dict"):
         if key not in data:
             raise CprmInputError(f"{source}: policy lacks {key!r}")
-    config = nav_config_from_dict(json.loads(data["config"]), source)
-    actor = build_actor(config.observation_size, list(data["hidden"]), data["activation"])
     try:
+        config = nav_config_from_dict(json.loads(data["config"]), source)
+        hidden = [int(h) for h in data["hidden"]]
+        actor = build_actor(config.observation_size, hidden, str(data["activation"]))
         actor.load_state_dict({k: v.float() for k, v in data["state_dict"].items()})
-    except RuntimeError:
-        raise CprmInputError(f"{source}: the weights do not fit the policy's network") from None
-    return NavPolicy(actor, config, list(data["hidden"]), data["activation"], json.loads(data.get("info") or "{}"), name)
+    except CprmInputError as exc:
+        raise CprmInputError(f"{source}: {exc}") from None
+    except (RuntimeError, TypeError, ValueError, AttributeError, json.JSONDecodeError):
+        raise CprmInputError(f"{source}: the policy's network description or weights are malformed") from None
+    return NavPolicy(actor, config, hidden, str(data["activation"]), json.loads(data.get("info") or "{}"), name)

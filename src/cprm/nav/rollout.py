@@ -67,14 +67,13 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
             sim.step_limit[:] = np.broadcast_to(np.asarray(max_steps, dtype=np.int64), (n,))[sl]
         active = np.arange(m)
         obs = sim.observe()
-        trace = [[p.copy()] for p in sim.pose] if record else None
+        frames = [sim.pose.copy()] if record else []  # finished robots stand still in later frames
         while active.size:
             before = sim.pose[active, :2].copy()
             r = sim.step(commands(policy.act(obs), cfg), active)
             length[lo + active] += np.linalg.norm(sim.pose[active, :2] - before, axis=1)
-            if trace is not None:
-                for k in active:
-                    trace[k].append(sim.pose[k].copy())
+            if record:
+                frames.append(sim.pose.copy())
             done = r.done
             fin = active[done]
             reached[lo + fin] = r.reached[done]
@@ -82,8 +81,9 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
             steps[lo + fin] = sim.steps[fin]
             active = active[~done]
             obs = r.observation[~done]
-        if traces is not None and trace is not None:
-            traces.extend(np.array(t) for t in trace)
+        if traces is not None:
+            stack = np.stack(frames, axis=1)  # [robot, frame, 3]
+            traces.extend(stack[k, : steps[lo + k] + 1] for k in range(m))
     return RolloutResult(reached, collided, steps, length, traces)
 
 
@@ -124,14 +124,13 @@ def execute_path(policy: NavPolicy, floors: FloorSet, floor: int, path: FloatArr
     reached = np.zeros(trials, dtype=bool)
     collided = np.zeros(trials, dtype=bool)
     steps = np.zeros(trials, dtype=np.int64)
-    traces = [[sim.pose[k].copy()] for k in range(trials)]
+    frames = [sim.pose.copy()]  # finished runs stand still in later frames
     active = np.arange(trials)
     obs = sim.observe()
     while active.size:
         r = sim.step(commands(policy.act(obs), cfg), active)
         steps[active] += 1
-        for k in active:
-            traces[k].append(sim.pose[k].copy())
+        frames.append(sim.pose.copy())
         arrived = r.reached & (target[active] == len(p) - 1)
         onward = r.reached & ~arrived
         nxt = active[onward]
@@ -147,4 +146,6 @@ def execute_path(policy: NavPolicy, floors: FloorSet, floor: int, path: FloatArr
             moved = np.flatnonzero(onward[keep])
             obs[moved] = sim.observe(active[keep][moved])
         active = active[keep]
-    return ExecutionResult(reached, collided, target, steps.astype(np.float64) * cfg.robot.dt, [np.array(t) for t in traces])
+    stack = np.stack(frames, axis=1)
+    return ExecutionResult(reached, collided, target, steps.astype(np.float64) * cfg.robot.dt,
+                           [stack[k, : steps[k] + 1] for k in range(trials)])

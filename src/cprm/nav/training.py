@@ -76,6 +76,19 @@ class PPOSettings:
     total_timesteps: int = 20_000_000
     torch_threads: int = 1
 
+    def __post_init__(self) -> None:
+        from cprm.nav.policy import ACTIVATIONS
+
+        if self.activation not in ACTIVATIONS:
+            raise CprmInputError(f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}",
+                                 field="activation")
+        for name in ("n_envs", "n_steps", "batch_size", "n_epochs", "total_timesteps", "torch_threads"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise CprmInputError(f"{name} must be an integer >= 1, got {v!r}", field=name)
+        if not self.hidden or not all(isinstance(h, int) and h >= 1 for h in self.hidden):
+            raise CprmInputError(f"hidden must be a list of layer widths >= 1, got {self.hidden!r}", field="hidden")
+
 
 @dataclass
 class Curriculum:
@@ -86,6 +99,14 @@ class Curriculum:
     promote_at: float = 0.8
     window: int = 1000
     stage_steps: int = 2_000_000
+
+    def __post_init__(self) -> None:
+        if not (0 < self.goal_min <= self.start_max <= self.final_max) or self.step <= 0:
+            raise CprmInputError("curriculum needs 0 < goal_min <= start_max <= final_max and step > 0, got "
+                                 f"{self.goal_min}, {self.start_max}, {self.final_max}, {self.step}", field="curriculum")
+        if not 0 <= self.promote_at <= 1 or self.window < 1 or self.stage_steps < 1:
+            raise CprmInputError("curriculum needs promote_at in [0, 1], window >= 1 and stage_steps >= 1",
+                                 field="curriculum")
 
 
 @dataclass
@@ -101,6 +122,11 @@ class PolicyPreset:
     eval_episodes: int = 200
     eval_distance: float = 5.0
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.eval_every < 1 or self.eval_episodes < 1 or not self.eval_distance > 0 or self.seed < 0:
+            raise CprmInputError("eval_every and eval_episodes must be >= 1, eval_distance > 0 and seed >= 0",
+                                 field="eval_every")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str) -> PolicyPreset:
@@ -152,9 +178,12 @@ class _State:
         self.next_eval = 0
         self.stage_start = 0
         if path.is_file():
-            data = json.loads(path.read_text())
-            self.goal_max, self.best, self.next_eval = data["goal_max"], data["best"], data["next_eval"]
-            self.stage_start = data["stage_start"]
+            try:
+                data = json.loads(path.read_text())
+                self.goal_max, self.best = float(data["goal_max"]), float(data["best"])
+                self.next_eval, self.stage_start = int(data["next_eval"]), int(data["stage_start"])
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+                raise CprmInputError(f"{path}: not a training state written by cprm train-policy") from None
 
     def save(self) -> None:
         from cprm.io import atomic_write_text
@@ -181,14 +210,20 @@ def train_policy(preset: PolicyPreset, out_dir: str | Path, resume: bool = False
     if checkpoint.exists() and not resume:
         raise CprmInputError(f"{out} already holds a training run; pass --resume to continue it or pick a new --out")
     p, cur = preset.ppo, preset.curriculum
-    total = int(total_timesteps or p.total_timesteps)
+    total = int(p.total_timesteps if total_timesteps is None else total_timesteps)
+    if total < 1:
+        raise CprmInputError(f"total_timesteps must be >= 1, got {total}", field="timesteps")
     torch.set_num_threads(p.torch_threads)
     radius = preset.sim.robot.radius
     train_floors = preset.train.floors(radius)
     val_floors = preset.validation.floors(radius)
     state = _State(out / "state.json", cur)
-    env = NavVecEnv(train_floors, preset.sim, p.n_envs, (cur.goal_min, state.goal_max), seed=preset.seed)
-    act = torch.nn.Tanh if p.activation == "tanh" else torch.nn.ReLU
+    # a resumed run draws new episodes, not the first run's again
+    env_seed = preset.seed + (state.next_eval if resume else 0)
+    env = NavVecEnv(train_floors, preset.sim, p.n_envs, (cur.goal_min, state.goal_max), seed=env_seed)
+    from cprm.nav.policy import ACTIVATIONS
+
+    act = ACTIVATIONS[p.activation]
     if resume and checkpoint.exists():
         model = PPO.load(checkpoint, env=env, device="cpu")
     else:

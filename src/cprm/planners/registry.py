@@ -16,7 +16,7 @@ name               planner                                                needs
 ``critical-oracle`` :class:`OraclePRM`: critical states placed by hand      passages
 ``ompl-prm``       OMPL's PRM with cprm's checker                         ``ompl``
 ``ompl-prmstar``   OMPL's PRM* with cprm's checker                        ``ompl``
-``prm-rl``         :class:`~cprm.nav.prm_rl.PRMRL`: edges kept when a     a policy,
+``prm-rl``         :class:`~cprm.planners.prm_rl.PRMRL`: edges kept when a     a policy,
                    navigation policy completes every noisy rollout        a grid floor
 =================  =====================================================  ===========
 """
@@ -71,7 +71,7 @@ def config_class(name: str) -> type[PRMConfig]:
     if name == "hybrid":
         return HybridConfig
     if name in POLICY_METHODS:
-        from cprm.nav.prm_rl import PRMRLConfig
+        from cprm.planners.prm_rl import PRMRLConfig
 
         return PRMRLConfig
     if name.startswith("critical"):
@@ -95,7 +95,7 @@ def make(
     """
     check_method(name)
     if name in POLICY_METHODS:
-        from cprm.nav.prm_rl import PRMRL, PRMRLConfig
+        from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 
         if policy is None:
             raise CprmInputError("policy missing: planner prm-rl needs a navigation policy (a shipped name or a .pt file)",

@@ -108,8 +108,8 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
                rng: np.random.Generator, config: NavConfig, heading: FloatArray | None = None,
                jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
     """Roll out ``trials`` times from each ``a[k]`` to ``b[k]`` (all in one batch) and
-    count the successes. ``heading`` fixes the start headings (default: uniform per
-    trial); where ``jitter`` holds, each trial starts uniformly within the goal tolerance
+    count the successes. ``heading[k]`` fixes pair k's start heading (NaN, or no
+    ``heading``: uniform, drawn per trial); where ``jitter`` holds, each trial starts uniformly within the goal tolerance
     of ``a[k]`` (at ``a[k]`` itself where that spot is not free)."""
     m = len(a)
     t0 = time.perf_counter()
@@ -117,7 +117,10 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
         return EdgeTest(np.zeros(0, dtype=np.int64), np.zeros(0), 0, 0.0)
     rep_a = np.repeat(np.asarray(a, dtype=np.float64).reshape(-1, 2), trials, axis=0)
     rep_b = np.repeat(np.asarray(b, dtype=np.float64).reshape(-1, 2), trials, axis=0)
-    h = rng.uniform(-np.pi, np.pi, m * trials) if heading is None else np.repeat(heading, trials)
+    h = rng.uniform(-np.pi, np.pi, m * trials)
+    if heading is not None:
+        fixed = np.repeat(np.asarray(heading, dtype=np.float64), trials)
+        h = np.where(np.isnan(fixed), h, fixed)
     radius = config.robot.goal_tolerance * np.sqrt(rng.random(m * trials))
     angle = rng.uniform(-np.pi, np.pi, m * trials)
     moved = rep_a + radius[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
@@ -148,22 +151,26 @@ class PRMRL:
         self.rng = np.random.default_rng(self.config.seed)
         self.roadmap_: PolicyRoadmap | None = None
         self.build_: BuildInfo | None = None
-        self.stats = {"rollouts": 0, "robot_steps": 0}
+        #: Rollouts (and robot-steps) of the roadmap build, and of the last query.
+        self.stats = {"build_rollouts": 0, "build_robot_steps": 0, "query_rollouts": 0, "query_robot_steps": 0}
 
-    def _candidates(self, a: FloatArray, b: FloatArray) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """Index pairs (into ``a``, ``b``) within ``max_edge_length`` and in one region."""
+    def _candidates(self, a: FloatArray, b: FloatArray, nodes_a: bool = True,
+                    nodes_b: bool = True) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Index pairs (into ``a``, ``b``) within ``max_edge_length`` and in one region.
+        Nodes sit on free cells; a user's start or goal (``nodes_* = False``) may sit
+        nearer a wall and is labelled by where the robot fits."""
         pairs = cKDTree(a).query_ball_tree(cKDTree(b), self.config.max_edge_length)
         i = np.repeat(np.arange(len(a)), [len(p) for p in pairs]).astype(np.intp)
         j = np.concatenate([np.asarray(p, dtype=np.intp) for p in pairs]) if pairs else np.zeros(0, dtype=np.intp)
-        ra, rb = self.floors.region(a, 0), self.floors.region(b, 0)
+        ra, rb = self.floors.region(a, 0, margin=nodes_a), self.floors.region(b, 0, margin=nodes_b)
         keep = (ra[i] == rb[j]) & (ra[i] >= 0)
         return i[keep], j[keep]
 
-    def _test(self, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
+    def _test(self, phase: str, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
               jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
         t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter)
-        self.stats["rollouts"] += len(a) * self.config.trials
-        self.stats["robot_steps"] += t.robot_steps
+        self.stats[f"{phase}_rollouts"] = len(a) * self.config.trials
+        self.stats[f"{phase}_robot_steps"] = t.robot_steps
         return t
 
     def build(self) -> PRMRL:
@@ -174,7 +181,7 @@ class PRMRL:
         i, j = self._candidates(nodes, nodes)
         off = i != j
         i, j = i[off], j[off]
-        test = self._test(nodes[i], nodes[j])
+        test = self._test("build", nodes[i], nodes[j])
         keep = test.kept(self.config.trials)
         t2 = time.perf_counter()
         self.roadmap_ = PolicyRoadmap(nodes, i[keep], j[keep], test.mean_length[keep], len(i))
@@ -191,6 +198,9 @@ class PRMRL:
         if self.floors.collides(s[:2], 0)[0]:
             raise CprmInputError(f"{what} {s.tolist()} is in collision for the robot of radius "
                                  f"{self.floors.robot_radius} m (or off the map)", field=what)
+        if self.floors.region(s[:2], 0, margin=False)[0] < 0:
+            raise CprmInputError(f"{what} {s.tolist()} is too tight a spot to link: no cell centre around it clears the "
+                                 f"robot of radius {self.floors.robot_radius} m; move it away from the walls", field=what)
         return s
 
     def plan(self, start: ArrayLike, goal: ArrayLike) -> PlanResult:
@@ -203,17 +213,20 @@ class PRMRL:
         assert self.roadmap_ is not None and self.build_ is not None
         rm, c = self.roadmap_, self.config
         n = rm.n_nodes
-        ends = np.vstack([s[:2], g[:2]])
-        # start -> nodes (and straight to the goal), nodes -> goal
-        _, js = self._candidates(ends[:1], np.vstack([rm.nodes, g[None, :2]]))
-        ig, _ = self._candidates(rm.nodes, ends[1:])
+        # start -> nodes, and straight to the goal (index n in ``targets``); nodes -> goal
+        targets = np.vstack([rm.nodes, g[None, :2]])
+        _, js = self._candidates(s[None, :2], rm.nodes, nodes_a=False)
+        ig, _ = self._candidates(rm.nodes, g[None, :2], nodes_b=False)
+        ends = self.floors.region(np.vstack([s[:2], g[:2]]), 0, margin=False)
+        if ends[0] >= 0 and ends[0] == ends[1] and np.linalg.norm(g[:2] - s[:2]) <= c.max_edge_length:
+            js = np.append(js, n)
         a = np.vstack([np.repeat(s[None, :2], len(js), axis=0), rm.nodes[ig]])
-        b = np.vstack([np.vstack([rm.nodes, g[None, :2]])[js], np.repeat(g[None, :2], len(ig), axis=0)])
+        b = np.vstack([targets[js], np.repeat(g[None, :2], len(ig), axis=0)])
         heading = None
-        if len(s) == 3:  # a start heading is given: its rollouts start with it; others draw one
-            heading = np.concatenate([np.full(len(js), s[2]), self.rng.uniform(-np.pi, np.pi, len(ig))])
+        if len(s) == 3:  # a start heading is given: its rollouts start with it; the others draw one per trial
+            heading = np.concatenate([np.full(len(js), s[2]), np.full(len(ig), np.nan)])
         # the robot stands exactly at the start; it arrives at nodes within the tolerance
-        test = self._test(a, b, heading, jitter=np.arange(len(a)) >= len(js))
+        test = self._test("query", a, b, heading, jitter=np.arange(len(a)) >= len(js))
         keep = test.kept(c.trials)
         src = np.concatenate([np.full(len(js), n), ig])  # n = start, n + 1 = goal
         dst = np.concatenate([np.where(js == n, n + 1, js), np.full(len(ig), n + 1)])
