@@ -214,3 +214,29 @@ def test_cli_office_needs_yaml(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert not (tmp_path / "floor.json").exists()
     code, _, err = run(["world", "generate", "--family", "narrow2d", "--out", tmp_path / "w.yaml"], capsys)
     assert code == 2 and ".json" in err
+
+
+@settings(max_examples=4, deadline=None)
+@given(seed=seeds)
+def test_clutter_keeps_every_room_reachable(seed: int) -> None:
+    plain = generate_world("office", seed)
+    w = generate_world("office", seed, {"clutter": 8.0})
+    assert isinstance(w, GridWorld) and isinstance(plain, GridWorld)
+    assert len(w.clutter) > 0 and plain.clutter == ()
+    assert w.blocked.sum() > plain.blocked.sum()
+    # every object keeps a ring wider than the robot to everything else blocked
+    for rect in w.clutter:
+        x0, y0, x1, y1 = cell_rect(w, rect)
+        others = w.blocked.copy()
+        others[x0:x1, y0:y1] = False
+        gap = ndimage.distance_transform_edt(~others)[x0:x1, y0:y1].min() * w.resolution
+        assert gap > 2 * RADIUS + 0.2 - 1e-9
+        assert 0.1 - 1e-9 <= (x1 - x0) * w.resolution <= 0.5 + 1e-9
+    labels, _ = ndimage.label(free_for_disc(w.blocked, w.resolution, RADIUS))
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    main = int(np.argmax(sizes))
+    for x0, y0, x1, y1 in (cell_rect(w, r) for r in w.rooms + w.corridors):
+        assert (labels[x0:x1, y0:y1] == main).any()
+    again = generate_world("office", seed, {"clutter": 8.0})
+    np.testing.assert_array_equal(again.blocked, w.blocked)

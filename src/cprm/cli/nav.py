@@ -57,14 +57,15 @@ def parse_distances(text: str) -> list[float]:
 @click.option("--episodes", type=click.IntRange(min=1), default=200, show_default=True, help="Episodes per distance.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--no-noise", is_flag=True, help="Evaluate without the noise model.")
+@click.option("--by-floor", is_flag=True, help="Also a table per map, and one for the procedural floors together.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the results as JSON.")
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None,
               help="Draw success, collision and time against distance.")
 def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ...], distances: str, episodes: int,
-                seed: int, no_noise: bool, json_out: str | None, plot_out: str | None) -> None:
+                seed: int, no_noise: bool, by_floor: bool, json_out: str | None, plot_out: str | None) -> None:
     """Success, collision and time to goal of a navigation policy against goal distance."""
     from cprm.nav.config import NoiseConfig
-    from cprm.nav.evaluation import evaluate_policy, format_table, to_json
+    from cprm.nav.evaluation import format_table, run_episodes, summarise, to_json
     from cprm.nav.floors import FloorSet
     from cprm.nav.policy import load_policy
     from cprm.nav.training import load_policy_preset
@@ -77,19 +78,30 @@ def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ..
     if floor_files:
         worlds = [load_floor(f) for f in floor_files]
         where = ", ".join(floor_files)
+        groups = {f: [k] for k, f in enumerate(floor_files)}
     else:
         spec = getattr(load_policy_preset(preset), split)
         worlds = spec.worlds()
         where = f"{preset} {split} floors ({len(spec.office_seeds)} office seeds, maps: {', '.join(spec.maps) or 'none'})"
+        n_office = len(spec.office_seeds)
+        groups = {f"{n_office} procedural office floors": list(range(n_office))} if n_office else {}
+        groups.update({f"map {m}": [n_office + k] for k, m in enumerate(spec.maps)})
     nav = load_policy(policy)
     config = dataclasses.replace(nav.config, noise=NoiseConfig.none()) if no_noise else nav.config
     floors = FloorSet(worlds, nav.config.robot.radius)
-    results = evaluate_policy(nav, floors, dist, episodes, seed, config)
+    episodes_run = run_episodes(nav, floors, dist, episodes, seed, config)
+    results = summarise(episodes_run)
     click.echo(f"policy {policy} on {where}, {'no noise' if no_noise else 'noise on'}, seed {seed}")
     click.echo(format_table(results))
+    parts = {}
+    if by_floor:
+        for name, members in groups.items():
+            parts[name] = summarise(episodes_run, np.array(members))
+            click.echo(f"\n{name}:")
+            click.echo(format_table(parts[name]))
     if json_out:
         write_json(json_out, {"policy": policy, "floors": where, "noise": not no_noise, "seed": seed,
-                              "results": to_json(results)})
+                              "results": to_json(results), "by_floor": {k: to_json(v) for k, v in parts.items()}})
     if plot_out:
         from cprm.nav.plots import plot_evaluation
 

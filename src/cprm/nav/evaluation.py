@@ -15,12 +15,13 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cprm.errors import CprmInputError
 from cprm.nav.config import NavConfig
 from cprm.nav.floors import FloorSet
 from cprm.nav.policy import NavPolicy
-from cprm.nav.rollout import rollout
+from cprm.nav.rollout import RolloutResult, rollout
 
 
 @dataclass
@@ -41,9 +42,23 @@ class DistanceResult:
     behind_success: float
 
 
-def evaluate_policy(policy: NavPolicy, floors: FloorSet, distances: list[float], episodes: int = 200,
-                    seed: int = 0, config: NavConfig | None = None, tolerance: float = 0.25) -> list[DistanceResult]:
-    """Success, collision and timeout rates of ``policy`` for each goal distance."""
+@dataclass
+class Episodes:
+    """Every evaluation episode: its distance index, floor, start, goal and outcome."""
+
+    distances: list[float]
+    which: NDArray[np.int64]
+    floor: NDArray[np.int64]
+    start: NDArray[np.float64]
+    goal: NDArray[np.float64]
+    in_sight: NDArray[np.bool_]
+    result: RolloutResult
+    dt: float
+
+
+def run_episodes(policy: NavPolicy, floors: FloorSet, distances: list[float], episodes: int = 200,
+                 seed: int = 0, config: NavConfig | None = None, tolerance: float = 0.25) -> Episodes:
+    """Draw ``episodes`` per distance on random floors and roll them all out at once."""
     if episodes < 1:
         raise CprmInputError(f"episodes must be >= 1, got {episodes}", field="episodes")
     if not distances or min(distances) <= tolerance:
@@ -60,22 +75,32 @@ def evaluate_policy(policy: NavPolicy, floors: FloorSet, distances: list[float],
         goals.append(g[found])
         floor_ids.append(f[found])
         which.append(np.full(found.sum(), k))
-    idx = np.concatenate(which)
     s_all, g_all, f_all = np.concatenate(starts), np.concatenate(goals), np.concatenate(floor_ids)
     sight = floors.segment_free(s_all[:, :2], g_all, f_all)
     res = rollout(policy, floors, f_all, s_all, g_all, rng, cfg)
+    return Episodes(list(distances), np.concatenate(which), f_all, s_all, g_all, sight, res, cfg.robot.dt)
+
+
+def summarise(ep: Episodes, floors: NDArray[np.intp] | None = None) -> list[DistanceResult]:
+    """Rates per distance over the episodes on ``floors`` (all by default)."""
+    res, on = ep.result, np.ones(len(ep.which), dtype=bool) if floors is None else np.isin(ep.floor, floors)
     out = []
-    for k, d in enumerate(distances):
-        sel = idx == k
-        m = int(sel.sum())
+    for k, d in enumerate(ep.distances):
+        sel = (ep.which == k) & on
         ok = sel & res.reached
-        t = float(np.mean(res.steps[ok]) * cfg.robot.dt) if ok.any() else float("nan")
-        straight = np.linalg.norm(g_all[ok] - s_all[ok, :2], axis=1)
+        t = float(np.mean(res.steps[ok]) * ep.dt) if ok.any() else float("nan")
+        straight = np.linalg.norm(ep.goal[ok] - ep.start[ok, :2], axis=1)
         ratio = float(np.mean(res.length[ok] / straight)) if ok.any() else float("nan")
-        out.append(DistanceResult(float(d), m, _rate(res.reached, sel), _rate(res.collided, sel),
-                                  _rate(res.timed_out, sel), t, ratio, int((sel & sight).sum()),
-                                  _rate(res.reached, sel & sight), _rate(res.reached, sel & ~sight)))
+        out.append(DistanceResult(float(d), int(sel.sum()), _rate(res.reached, sel), _rate(res.collided, sel),
+                                  _rate(res.timed_out, sel), t, ratio, int((sel & ep.in_sight).sum()),
+                                  _rate(res.reached, sel & ep.in_sight), _rate(res.reached, sel & ~ep.in_sight)))
     return out
+
+
+def evaluate_policy(policy: NavPolicy, floors: FloorSet, distances: list[float], episodes: int = 200,
+                    seed: int = 0, config: NavConfig | None = None, tolerance: float = 0.25) -> list[DistanceResult]:
+    """Success, collision and timeout rates of ``policy`` for each goal distance."""
+    return summarise(run_episodes(policy, floors, distances, episodes, seed, config, tolerance))
 
 
 def _rate(flags: np.ndarray, mask: np.ndarray) -> float:

@@ -46,6 +46,7 @@ class GridWorld(World):
     doors: tuple[tuple[float, float, float, float], ...] = ()
     door_links: tuple[tuple[int, int], ...] = ()
     cubicle_rooms: tuple[int, ...] = ()
+    clutter: tuple[tuple[float, float, float, float], ...] = ()
 
     def __init__(
         self,

@@ -32,11 +32,17 @@ rooms joined by doors, narrower than the corridors between them.
    labelled 4-connected, and one label must appear in every room and every corridor.
    Otherwise the floor is redrawn from the same generator, up to ``max_attempts``.
 
+7. **Clutter** (``clutter`` objects per 100 m², none by default): small rectangles
+   (chairs, bins, posts) scattered over the rooms, each only where the distance field
+   keeps a ring wider than the robot around it, so no way is closed and the floor stays
+   reachable. The navigation policy trains among them because real maps are full of
+   such things.
+
 The returned :class:`~cprm.worlds.grid.GridWorld` (origin ``(0, 0)``, cells 0 free /
 100 occupied, ``units = "m"``) records ``rooms``, ``corridors`` and ``doors`` as
 rectangles ``(x0, y0, x1, y1)`` in metres, ``door_links`` (the two rooms each door
-joins, ``-1`` for a corridor) and ``cubicle_rooms`` (indices into ``rooms``), for
-sampling starts and goals room by room.
+joins, ``-1`` for a corridor), ``cubicle_rooms`` (indices into ``rooms``) and
+``clutter`` (the small objects of step 7), for sampling starts and goals room by room.
 """
 
 from __future__ import annotations
@@ -97,6 +103,13 @@ class OfficeParams:
     #: Aisle width around and between cubicle rows, drawn per room.
     aisle_min: float = 1.0
     aisle_max: float = 1.2
+    #: Clutter (chairs, bins, posts): objects per 100 m² of room floor (0: none), each a
+    #: rectangle with sides in ``[clutter_min, clutter_max]``, placed only where it keeps
+    #: ``2 * robot_radius + 0.2`` m from walls, furniture and other clutter, so it never
+    #: closes a way through; real maps are full of such small things.
+    clutter: float = 0.0
+    clutter_min: float = 0.1
+    clutter_max: float = 0.5
     #: Radius of the disc robot that must reach every room.
     robot_radius: float = 0.3
     #: Floors drawn before giving up when none has every room reachable.
@@ -128,11 +141,16 @@ def _cells(p: OfficeParams) -> _Cells:
         raise CprmInputError(f"param resolution must be positive, got {p.resolution}")
     res = p.resolution
     lengths = ("size_min", "size_max", "wall_thickness", "corridor_min", "corridor_max", "door_min", "door_max",
-               "room_min", "room_max", "desk_min", "desk_max", "desk_depth", "partition", "aisle_min", "aisle_max")
+               "room_min", "room_max", "desk_min", "desk_max", "desk_depth", "partition", "aisle_min", "aisle_max",
+               "clutter_min", "clutter_max")
     for name in lengths:
         value = getattr(p, name)
         if not (math.isfinite(value) and value > 0):
             raise CprmInputError(f"param {name} must be positive, got {value}")
+    if not (math.isfinite(p.clutter) and p.clutter >= 0):
+        raise CprmInputError(f"param clutter must be a non-negative number, got {p.clutter}")
+    if p.clutter_min > p.clutter_max:
+        raise CprmInputError(f"param clutter_min ({p.clutter_min}) exceeds clutter_max ({p.clutter_max})")
     for name in ("room_split_probability", "hall_probability", "corridor_door_probability", "cubicle_probability"):
         value = getattr(p, name)
         if not 0.0 <= value <= 1.0:
@@ -237,6 +255,7 @@ class _Floor:
         self.door_links: list[tuple[int, int]] = []
         self.cubicle_rooms: list[int] = []
         self.furniture: list[CellRect] = []
+        self.clutter: list[CellRect] = []
 
     # -- 2. blocks and corridors -----------------------------------------------------
     def blocks(self) -> list[tuple[CellRect, tuple[bool, bool, bool, bool]]]:
@@ -352,7 +371,38 @@ class _Floor:
             blocked[x0:x1, y0:y1] = False
         for x0, y0, x1, y1 in self.furniture:
             blocked[x0:x1, y0:y1] = True
+        self.scatter_clutter(blocked)
         return blocked
+
+    def scatter_clutter(self, blocked: NDArray[np.bool_]) -> None:
+        """Place clutter objects in the rooms, in place, each where the distance field
+        says it keeps a ring wider than the robot around it (so no way is closed)."""
+        p, rng, res = self.p, self.rng, self.p.resolution
+        if p.clutter <= 0:
+            return
+        area = sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in self.rooms) * res * res
+        count = int(rng.poisson(p.clutter * area / 100.0))
+        keep = (2 * p.robot_radius + 0.2) / res
+        lo, hi = max(1, round(p.clutter_min / res)), max(1, round(p.clutter_max / res))
+        field = ndimage.distance_transform_edt(~blocked)
+        for _ in range(count):
+            x0, y0, x1, y1 = self.rooms[int(rng.integers(len(self.rooms)))]
+            w, h = (int(rng.integers(lo, hi + 1)) for _ in range(2))
+            if x1 - x0 <= w or y1 - y0 <= h:
+                continue
+            ax, ay = int(rng.integers(x0, x1 - w)), int(rng.integers(y0, y1 - h))
+            if field[ax:ax + w, ay:ay + h].min() <= keep:
+                continue
+            blocked[ax:ax + w, ay:ay + h] = True
+            self.clutter.append((ax, ay, ax + w, ay + h))
+            # the field near the new object: the distance to its nearest cell, where smaller
+            r = int(math.ceil(keep)) + 1
+            wx0, wy0 = max(ax - r, 0), max(ay - r, 0)
+            wx1, wy1 = min(ax + w + r, blocked.shape[0]), min(ay + h + r, blocked.shape[1])
+            gx = np.maximum(np.maximum(ax - np.arange(wx0, wx1), np.arange(wx0, wx1) - (ax + w - 1)), 0)
+            gy = np.maximum(np.maximum(ay - np.arange(wy0, wy1), np.arange(wy0, wy1) - (ay + h - 1)), 0)
+            near = np.sqrt(gx[:, None] ** 2 + gy[None, :] ** 2)
+            field[wx0:wx1, wy0:wy1] = np.minimum(field[wx0:wx1, wy0:wy1], near)
 
 
 def _cubicle_rows(room: CellRect, depth: int, width: int, aisle: int, part: int) -> tuple[int, int, int] | None:
@@ -426,6 +476,7 @@ def office_world(rng: np.random.Generator, params: OfficeParams) -> GridWorld:
         world.doors = metres(floor.doors)
         world.door_links = tuple(floor.door_links)
         world.cubicle_rooms = tuple(floor.cubicle_rooms)
+        world.clutter = metres(floor.clutter)
         return world
     raise CprmInputError(
         f"office: none of {params.max_attempts} floors (max_attempts) let a disc of robot_radius={params.robot_radius} "
