@@ -30,11 +30,10 @@ def straight_policy():
     return scripted_policy(NavConfig(robot=RobotConfig(goal_tolerance=TOLERANCE), noise=NoiseConfig.none()))
 
 
-def segment_clear(world, radius, a, b, samples=200):
-    """Whether the disc swept straight from a to b stays off blocked cells."""
+def segment_clear(world, radius, a, b):
+    """Whether a disc of ``radius`` swept straight from each a[k] to b[k] stays off blocked cells."""
     fs = FloorSet([world], radius, margin=0.0)
-    t = np.linspace(0.0, 1.0, samples)[:, None]
-    return not fs.collides(a + t * (b - a), 0).any()
+    return fs.segment_free(np.atleast_2d(a), np.atleast_2d(b), 0)
 
 
 def test_edge_is_kept_exactly_when_every_trial_succeeds(monkeypatch):
@@ -60,22 +59,19 @@ def test_straight_line_policy_keeps_the_edges_that_miss_the_pillar():
     planner = PRMRL(world, pol, PRMRLConfig(n=40, seed=1, max_edge_length=4.0, trials=3, noise=False)).build()
     rm = planner.roadmap_
     assert rm is not None and rm.n_edges > 0
-    kept = set(zip(rm.src.tolist(), rm.dst.tolist()))
+    kept = np.zeros((rm.n_nodes, rm.n_nodes), dtype=bool)
+    kept[rm.src, rm.dst] = True
     nodes = rm.nodes
     d = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1)
-    for i in range(rm.n_nodes):
-        for j in range(rm.n_nodes):
-            if i == j or d[i, j] > 4.0 - 0.05:
-                continue
-            # every trial's line lies within the tolerance of the segment (plus slack for
-            # the heading error it drives with), and stops within the tolerance of j
-            clear = segment_clear(world, 0.3 + TOLERANCE + 0.05, nodes[i], nodes[j])
-            u = (nodes[j] - nodes[i]) / d[i, j]
-            blocked = not segment_clear(world, 0.3 - TOLERANCE - 0.05, nodes[i], nodes[j] - (TOLERANCE + 0.05) * u)
-            if clear:
-                assert (i, j) in kept, (i, j)
-            if blocked:
-                assert (i, j) not in kept, (i, j)
+    i, j = np.nonzero((d <= 4.0 - 0.05) & ~np.eye(rm.n_nodes, dtype=bool))
+    # every trial's line lies within the tolerance of the segment (plus slack for the
+    # heading error it drives with), and stops within the tolerance of j
+    clear = segment_clear(world, 0.3 + TOLERANCE + 0.05, nodes[i], nodes[j])
+    u = (nodes[j] - nodes[i]) / d[i, j][:, None]
+    blocked = ~segment_clear(world, 0.3 - TOLERANCE - 0.05, nodes[i], nodes[j] - (TOLERANCE + 0.05) * u)
+    assert clear.any() and blocked.any()
+    assert kept[i[clear], j[clear]].all()
+    assert not kept[i[blocked], j[blocked]].any()
     # edges weigh their straight-line length; the policy drove it less the goal tolerance
     # (within one 0.2 m step), turning in place first
     length = np.linalg.norm(nodes[rm.dst] - nodes[rm.src], axis=1)
@@ -117,8 +113,7 @@ def test_query_path_is_a_chain_of_kept_edges():
     steps = np.diff(res.path, axis=0)
     assert np.all(np.linalg.norm(steps, axis=1) <= 3.0 + 1e-9)
     assert res.cost == pytest.approx(np.linalg.norm(steps, axis=1).sum())
-    for a, b in zip(res.path[:-1], res.path[1:]):  # the straight-line policy drove every leg
-        assert segment_clear(world, 0.28, a, b)
+    assert segment_clear(world, 0.28, res.path[:-1], res.path[1:]).all()  # the straight-line policy drove every leg
     # the same roadmap serves a second query without rebuilding
     build = res.timings["build"]
     again = planner.plan([7.0, 2.5], [1.0, 2.5])
