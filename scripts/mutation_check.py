@@ -55,6 +55,7 @@ REWARDS = "tests/planners/test_hybrid_rewards.py::"
 ROBOTS = "tests/test_robots.py::"
 SMOOTH = "tests/labels/test_smoothing_default.py::test_labels_are_smoothed_unless_no_smoothing"
 TIME = "tests/bench/test_time_basis.py::"
+NAV = "tests/nav/"
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -200,6 +201,27 @@ MUTATIONS: tuple[Mutation, ...] = (
         'return Outcome(r.success, r.timings["query"], r.cost',
         "a roadmap run's time is its query alone (prediction and building are not charged)",
         (TIME + "test_run_time_charges_prediction",),
+    ),
+    Mutation(
+        "prm-rl-keeps-19-of-20", "src/cprm/planners/prm_rl.py",
+        "return self.successes == trials",
+        "return self.successes >= trials - 1",
+        "PRM-RL keeps an edge that failed one of its 20 rollouts",
+        (NAV + "test_prm_rl.py::test_edge_is_kept_exactly_when_every_trial_succeeds",),
+    ),
+    Mutation(
+        "lidar-jumps-past-walls", "src/cprm/nav/kernels.py",
+        "jump = field[base + i * nyf + j] / r - _SQRT2",
+        "jump = field[base + i * nyf + j] / r",
+        "the exact lidar skips open space by the field without its lower-bound slack",
+        (NAV + "test_sim.py::test_exact_lidar_matches_a_fine_march",),
+    ),
+    Mutation(
+        "sim-collides-at-half-radius", "src/cprm/nav/sim.py",
+        "collided = clear < r.radius",
+        "collided = clear < 0.5 * r.radius",
+        "the simulator lets the disc overlap walls by half its radius",
+        (NAV + "test_sim.py::test_collision_goal_and_timeout",),
     ),
 )
 
