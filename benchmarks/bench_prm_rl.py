@@ -19,8 +19,8 @@ from threadpoolctl import threadpool_limits
 
 from cprm.maps import load_map
 from cprm.nav.policy import load_policy
-from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 from cprm.nav.rollout import execute_path
+from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 from cprm.worlds import generate_world
 
 
