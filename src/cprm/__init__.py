@@ -45,6 +45,10 @@ _EXPORTS = {
     "validate_path": "cprm.validation",
     "load_model": "cprm.learning.model",
     "CriticalityModel": "cprm.learning.model",
+    "load_map": "cprm.maps",
+    "load_policy": "cprm.nav.policy",
+    "PRMRL": "cprm.planners.prm_rl",
+    "PRMRLConfig": "cprm.planners.prm_rl",
 }
 _RENAMED = {"make_planner": ("cprm.planners.registry", "make")}
 
