@@ -151,7 +151,8 @@ class PRMRL:
         self.rng = np.random.default_rng(self.config.seed)
         self.roadmap_: PolicyRoadmap | None = None
         self.build_: BuildInfo | None = None
-        #: Rollouts (and robot-steps) of the roadmap build, and of the last query.
+        #: Rollouts (and robot-steps) of the roadmap build, of the last query, and of any
+        #: other phase that used :meth:`try_pairs` (labelling).
         self.stats = {"build_rollouts": 0, "build_robot_steps": 0, "query_rollouts": 0, "query_robot_steps": 0}
 
     def _candidates(self, a: FloatArray, b: FloatArray, nodes_a: bool = True,
@@ -166,11 +167,13 @@ class PRMRL:
         keep = (ra[i] == rb[j]) & (ra[i] >= 0)
         return i[keep], j[keep]
 
-    def _test(self, phase: str, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
-              jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
+    def try_pairs(self, phase: str, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
+                  jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
+        """The edge rule on pairs ``a[k] -> b[k]`` (:func:`verify_edges` with this planner's
+        policy, trials, noise and generator), counted in ``stats`` under ``phase``."""
         t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter)
-        self.stats[f"{phase}_rollouts"] = len(a) * self.config.trials
-        self.stats[f"{phase}_robot_steps"] = t.robot_steps
+        self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + len(a) * self.config.trials
+        self.stats[f"{phase}_robot_steps"] = self.stats.get(f"{phase}_robot_steps", 0) + t.robot_steps
         return t
 
     def build(self) -> PRMRL:
@@ -181,7 +184,7 @@ class PRMRL:
         i, j = self._candidates(nodes, nodes)
         off = i != j
         i, j = i[off], j[off]
-        test = self._test("build", nodes[i], nodes[j])
+        test = self.try_pairs("build", nodes[i], nodes[j])
         keep = test.kept(self.config.trials)
         t2 = time.perf_counter()
         self.roadmap_ = PolicyRoadmap(nodes, i[keep], j[keep], test.mean_length[keep], len(i))
@@ -226,7 +229,8 @@ class PRMRL:
         if len(s) == 3:  # a start heading is given: its rollouts start with it; the others draw one per trial
             heading = np.concatenate([np.full(len(js), s[2]), np.full(len(ig), np.nan)])
         # the robot stands exactly at the start; it arrives at nodes within the tolerance
-        test = self._test("query", a, b, heading, jitter=np.arange(len(a)) >= len(js))
+        self.stats["query_rollouts"] = self.stats["query_robot_steps"] = 0
+        test = self.try_pairs("query", a, b, heading, jitter=np.arange(len(a)) >= len(js))
         keep = test.kept(c.trials)
         src = np.concatenate([np.full(len(js), n), ig])  # n = start, n + 1 = goal
         dst = np.concatenate([np.where(js == n, n + 1, js), np.full(len(ig), n + 1)])
