@@ -54,7 +54,7 @@ def main() -> None:
             planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0)).build()
             rm, info = planner.roadmap_, planner.build_
             assert rm is not None and info is not None
-            steps = planner.stats["robot_steps"]
+            steps = planner.stats["build_robot_steps"]
             secs = info.timings["connect"]
             s, g = far_pair(planner, np.random.default_rng(1))
             res = planner.plan(s, g)
@@ -66,7 +66,7 @@ def main() -> None:
                 query, run = f"{np.linalg.norm(g - s):.1f} m apart: no path", "-"
             size = "x".join(f"{v:.1f}" for v in world.bounds[:, 1] - world.bounds[:, 0])
             print(f"| {name} | {size} | {rm.n_nodes} | {rm.candidates:,} | {rm.n_edges:,} | "
-                  f"{rm.candidates * planner.config.trials:,} | {steps:,} | {secs:.1f} | {steps / secs:,.0f} | "
+                  f"{planner.stats['build_rollouts']:,} | {steps:,} | {secs:.1f} | {steps / secs:,.0f} | "
                   f"{query} | {run} |")
 
 

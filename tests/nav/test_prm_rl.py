@@ -145,3 +145,13 @@ def test_endpoints_near_a_wall_are_linked():
     assert planner.floors.clearance(np.array([start]), 0)[0] == pytest.approx(0.35)
     res = planner.plan(start, [3.0, 2.0])
     assert res.success and planner.stats["query_rollouts"] > 0
+
+
+def test_query_time_excludes_the_build():
+    planner = PRMRL(grid(room()), straight_policy(), PRMRLConfig(n=20, seed=5, max_edge_length=3.0, trials=2,
+                                                                 noise=False))
+    res = planner.plan([1.0, 2.0], [4.0, 2.0])  # builds first
+    t = res.timings
+    assert t["query"] == pytest.approx(t["link"] + t["search"])
+    assert t["total"] == pytest.approx(t["build"] + t["query"])
+    assert t["query"] < t["build"]  # the build's 20 x hundreds of rollouts against the query's few

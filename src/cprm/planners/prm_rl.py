@@ -211,8 +211,10 @@ class PRMRL:
         t0 = time.perf_counter()
         s = self.check_endpoint(start, "start")
         g = self.check_endpoint(goal, "goal")
+        t_check = time.perf_counter() - t0
         if self.roadmap_ is None:
             self.build()
+        t0 = time.perf_counter()  # the query's clock starts after the build
         assert self.roadmap_ is not None and self.build_ is not None
         rm, c = self.roadmap_, self.config
         n = rm.n_nodes
@@ -249,7 +251,8 @@ class PRMRL:
             path = states[order[::-1]]
         tq = time.perf_counter()
         b_t = self.build_.timings
-        timings = {**b_t, "link": tl1 - t0, "search": tq - tl1, "query": tq - t0, "total": b_t["build"] + tq - t0}
+        link, search = t_check + tl1 - t0, tq - tl1
+        timings = {**b_t, "link": link, "search": search, "query": link + search, "total": b_t["build"] + link + search}
         return PlanResult(self.name, math.isfinite(cost), cost, path, timings, rm, self.build_,  # type: ignore[arg-type]
                           dict(self.stats))
 
