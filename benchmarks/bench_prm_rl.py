@@ -4,7 +4,9 @@ Every candidate edge (endpoints within ``max_edge_length`` in one region) times 
 trials is rolled out as one batched simulation with one policy call a step. Reported per
 floor: nodes, candidate and kept directed edges, rollouts, robot-steps, build time and
 robot-steps per second (simulation plus batched policy inference, one core), and one
-query on the built roadmap with its path executed 20 times.
+query on the built roadmap with its path executed 20 times. The roadmap's strongly
+connected components say how far its directed edges join it up: a query whose start
+and goal link into different ones fails.
 
 Run: .venv/bin/python benchmarks/bench_prm_rl.py [--policy office-ppo] [--n 300]
 """
@@ -15,6 +17,7 @@ import argparse
 
 import numpy as np
 import torch
+from scipy.sparse import csgraph
 from threadpoolctl import threadpool_limits
 
 from cprm.maps import load_map
@@ -46,15 +49,17 @@ def main() -> None:
     floors = {f"office seed {args.office_seed}": generate_world("office", args.office_seed, {"size_max": 30.0}),
               "tb3_office_raw": load_map("tb3_office_raw")}
     print(f"PRM-RL with policy {args.policy}, n = {args.n}, edges up to 5 m, 20 noisy trials each, one core")
-    print("| floor | size (m) | nodes | candidates | edges kept | rollouts | robot-steps | build (s) | "
-          "robot-steps/s | query | executed 20x |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| floor | size (m) | nodes | candidates | edges kept | strong components (largest) | rollouts | "
+          "robot-steps | build (s) | robot-steps/s | query | executed 20x |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     with threadpool_limits(1):
         for name, world in floors.items():
             planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0)).build()
             rm, info = planner.roadmap_, planner.build_
             assert rm is not None and info is not None
             steps = planner.stats["build_robot_steps"]
+            parts, label = csgraph.connected_components(rm.graph(), directed=True, connection="strong")
+            largest = int(np.bincount(label).max())
             secs = info.timings["connect"]
             s, g = far_pair(planner, np.random.default_rng(1))
             res = planner.plan(s, g)
@@ -65,7 +70,7 @@ def main() -> None:
             else:
                 query, run = f"{np.linalg.norm(g - s):.1f} m apart: no path", "-"
             size = "x".join(f"{v:.1f}" for v in world.bounds[:, 1] - world.bounds[:, 0])
-            print(f"| {name} | {size} | {rm.n_nodes} | {rm.candidates:,} | {rm.n_edges:,} | "
+            print(f"| {name} | {size} | {rm.n_nodes} | {rm.candidates:,} | {rm.n_edges:,} | {parts} ({largest}) | "
                   f"{planner.stats['build_rollouts']:,} | {steps:,} | {secs:.1f} | {steps / secs:,.0f} | "
                   f"{query} | {run} |")
 
