@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import sys
@@ -64,7 +63,6 @@ def parse_distances(text: str) -> list[float]:
 def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ...], distances: str, episodes: int,
                 seed: int, no_noise: bool, by_floor: bool, json_out: str | None, plot_out: str | None) -> None:
     """Success, collision and time to goal of a navigation policy against goal distance."""
-    from cprm.nav.config import NoiseConfig
     from cprm.nav.evaluation import format_table, run_episodes, summarise, to_json
     from cprm.nav.floors import FloorSet
     from cprm.nav.policy import load_policy
@@ -87,7 +85,7 @@ def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ..
         groups = {f"{n_office} procedural office floors": list(range(n_office))} if n_office else {}
         groups.update({f"map {m}": [n_office + k] for k, m in enumerate(spec.maps)})
     nav = load_policy(policy)
-    config = dataclasses.replace(nav.config, noise=NoiseConfig.none()) if no_noise else nav.config
+    config = nav.config.without_noise() if no_noise else nav.config
     floors = FloorSet(worlds, nav.config.robot.radius)
     episodes_run = run_episodes(nav, floors, dist, episodes, seed, config)
     results = summarise(episodes_run)
@@ -108,13 +106,14 @@ def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ..
         plot_evaluation(plot_out, results, f"{policy}: {where}")
 
 
-def load_floor(path: str) -> Any:
+def load_floor(path: str, user: str = "this command") -> Any:
+    """A floor plan file, or one line saying that ``user`` needs one."""
     from cprm.worlds import load_world
     from cprm.worlds.grid import GridWorld
 
     world = load_world(path)
     if not isinstance(world, GridWorld) or world.dim != 2:
-        raise CprmInputError(f"{path}: not a 2D floor plan (give a ROS map .yaml or a grid .npz)")
+        raise CprmInputError(f"{path}: {user} needs a 2D floor plan (a ROS map .yaml or a grid .npz)")
     return world
 
 
@@ -151,7 +150,6 @@ def read_path(path: str) -> np.ndarray:
 def execute(world_path: str, path_file: str, policy: str, trials: int, seed: int, no_noise: bool,
             json_out: str | None, plot_out: str | None) -> None:
     """Run the policy waypoint to waypoint along a path, TRIALS times, and report the success rate."""
-    from cprm.nav.config import NoiseConfig
     from cprm.nav.floors import FloorSet
     from cprm.nav.policy import load_policy
     from cprm.nav.rollout import execute_path
@@ -168,7 +166,7 @@ def execute(world_path: str, path_file: str, policy: str, trials: int, seed: int
     if bad.size:
         raise CprmInputError(f"{path_file}: waypoint {bad[0]} {waypoints[bad[0]].tolist()} is in collision for the "
                              f"robot of radius {nav.config.robot.radius} m")
-    config = dataclasses.replace(nav.config, noise=NoiseConfig.none()) if no_noise else nav.config
+    config = nav.config.without_noise() if no_noise else nav.config
     res = execute_path(nav, floors, 0, waypoints, trials, np.random.default_rng(seed), config)
     ok = res.reached
     t = f", mean time {res.seconds[ok].mean():.1f} s" if ok.any() else ""

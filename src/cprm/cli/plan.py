@@ -191,16 +191,14 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
                      max_edge_length: float | None, trials: int | None, json_out: str | None, save_roadmap: bool,
                      plot_out: str | None) -> None:
     """``cprm plan --planner prm-rl``: a PRM-RL roadmap on a floor (ROS map or grid)."""
+    from cprm.cli.nav import load_floor
     from cprm.nav.policy import load_policy
     from cprm.planners.prm_rl import PRMRLConfig
-    from cprm.worlds.grid import GridWorld
 
     extra: dict[str, Any] = {k: v for k, v in (("n", n), ("max_edge_length", max_edge_length), ("trials", trials))
                              if v is not None}
     config = PRMRLConfig(seed=seed, **extra)
-    world = load_world(world_path)
-    if not isinstance(world, GridWorld) or world.dim != 2:
-        raise CprmInputError(f"{world_path}: planner prm-rl needs a 2D floor plan (a ROS map .yaml or a grid .npz)")
+    world = load_floor(world_path, "planner prm-rl")
     s, g, where = endpoints(world, start, goal, world_path)
     policy = policy or "office-ppo"
     nav = load_policy(policy)

@@ -143,6 +143,12 @@ class NavConfig:
                                  f"{2 * r.radius:g} m, so it could pass through a thin wall between collision tests",
                                  field="v_max")
 
+    def without_noise(self) -> NavConfig:
+        """This config with every noise term zero."""
+        import dataclasses
+
+        return dataclasses.replace(self, noise=NoiseConfig.none())
+
     @property
     def observation_size(self) -> int:
         """Ranges, then goal (distance, cos, sin of its bearing), then the last (v, w)."""

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from torch import nn
 
 from cprm.errors import CprmInputError
-from cprm.nav.config import LidarConfig, NavConfig, NoiseConfig, RewardConfig, RobotConfig
+from cprm.nav.config import NavConfig
 
 POLICY_FORMAT = "cprm-nav-policy"
 POLICY_VERSION = 1
@@ -33,9 +33,7 @@ ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
 def nav_config_from_dict(data: dict[str, Any], source: str) -> NavConfig:
     """A :class:`NavConfig` from its ``dataclasses.asdict`` form, with a clear error."""
     try:
-        parts = {"robot": RobotConfig, "lidar": LidarConfig, "noise": NoiseConfig, "reward": RewardConfig}
-        kwargs = {k: (parts[k](**v) if k in parts else v) for k, v in data.items()}
-        return NavConfig(**kwargs)
+        return NavConfig(**data)
     except TypeError as exc:
         raise CprmInputError(f"{source}: bad simulator config ({exc})") from None
 

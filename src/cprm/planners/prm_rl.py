@@ -30,7 +30,7 @@ from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
 from cprm.errors import CprmInputError
-from cprm.nav.config import NavConfig, NoiseConfig
+from cprm.nav.config import NavConfig
 from cprm.nav.floors import FloatArray, FloorSet
 from cprm.nav.policy import NavPolicy
 from cprm.nav.rollout import rollout
@@ -146,7 +146,7 @@ class PRMRL:
         self.world = world
         self.policy = policy
         self.config = PRMRLConfig.from_config(config)
-        self.sim_config = policy.config if self.config.noise else _noise_free(policy.config)
+        self.sim_config = policy.config if self.config.noise else policy.config.without_noise()
         self.floors = floors or FloorSet([world], policy.config.robot.radius, self.config.node_margin)
         self.rng = np.random.default_rng(self.config.seed)
         self.roadmap_: PolicyRoadmap | None = None
@@ -255,10 +255,4 @@ class PRMRL:
         timings = {**b_t, "link": link, "search": search, "query": link + search, "total": b_t["build"] + link + search}
         return PlanResult(self.name, math.isfinite(cost), cost, path, timings, rm, self.build_,  # type: ignore[arg-type]
                           dict(self.stats))
-
-
-def _noise_free(config: NavConfig) -> NavConfig:
-    import dataclasses
-
-    return dataclasses.replace(config, noise=NoiseConfig.none())
 
