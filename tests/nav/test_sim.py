@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from cprm.errors import CprmInputError
@@ -17,14 +17,20 @@ from cprm.nav.sim import NavSim
 from nav.helpers import grid, room
 
 
-def march(world, x, y, angle, max_range, step=1e-4):
-    """First blocked point along a ray by tiny fixed steps (out of the grid = blocked)."""
-    t = np.arange(0.0, max_range + step, step)
-    px, py = x + t * math.cos(angle), y + t * math.sin(angle)
-    idx, inside = world.cell_index(np.column_stack([px, py]))
-    hit = ~inside | world.blocked[idx[:, 0], idx[:, 1]]
-    k = np.flatnonzero(hit)
-    return float(min(t[k[0]], max_range)) if k.size else max_range
+def ray_cast(world, x, y, angle, max_range):
+    """Where a ray first touches a blocked square or leaves the grid, by the slab test
+    against every closed square: exact, however thin the corner a ray clips."""
+    d = np.array([math.cos(angle), math.sin(angle)])
+    p = np.array([x, y])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = world.origin + world.resolution * np.argwhere(world.blocked)
+        a, b = (lo - p) / d, (lo + world.resolution - p) / d
+        enter = np.minimum(a, b).max(axis=1)
+        leave = np.maximum(a, b).min(axis=1)
+        bounds = world.bounds
+        out = np.maximum((bounds[:, 0] - p) / d, (bounds[:, 1] - p) / d).min()
+    hits = enter[(enter <= leave) & (leave >= 0.0)]
+    return float(min(hits.min() if hits.size else np.inf, out, max_range))
 
 
 def squares_distance(world, x, y):
@@ -50,7 +56,8 @@ def test_lidar_hits_known_walls():
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000))
-def test_exact_lidar_matches_a_fine_march(seed):
+@example(157)  # clips a corner by 1.4e-5 m, the case a fine march missed
+def test_exact_lidar_matches_an_exact_ray_cast(seed):
     rng = np.random.default_rng(seed)
     cells = np.where(rng.random((25, 20)) < 0.15, 100, 0).astype(np.int8)
     world = grid(cells, 0.2)
@@ -60,8 +67,8 @@ def test_exact_lidar_matches_a_fine_march(seed):
     x, y = world.origin + world.resolution * (cell + rng.random(2))
     angles = rng.uniform(-np.pi, np.pi, 6)
     got = fs.lidar(np.array([[x, y, 0.0]]), 0, angles, 3.0)[0]
-    want = [march(world, x, y, a, 3.0) for a in angles]
-    np.testing.assert_allclose(got, want, atol=2e-4)
+    want = [ray_cast(world, x, y, a, 3.0) for a in angles]
+    np.testing.assert_allclose(got, want, atol=1e-9)
     # sphere tracing never reads short, and is mostly within half a cell
     traced = fs.lidar(np.array([[x, y, 0.0]]), 0, angles, 3.0, exact=False)[0]
     assert np.all(traced >= got - 1e-9)
