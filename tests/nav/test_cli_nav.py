@@ -134,7 +134,7 @@ total_timesteps = 256
      "--model does not apply to planner prm-rl"),
     (["plan", "--planner", "prm-rl", "--world", "FLOOR", "--start", "1,1", "--goal", "2,2", "--robot-radius", "2"],
      "--robot-radius does not apply"),
-    (["plan", "--planner", "uniform", "--world", "BOXES", "--trials", "3"], "--trials applies only to planner prm-rl"),
+    (["plan", "--planner", "uniform", "--world", "BOXES", "--trials", "3"], "--trials applies only to the policy planners"),
     (["execute", "--world", "FLOOR", "--path", "BADPATH", "--seed", "-1"], "--seed"),
     (["train-policy", "--out", "OUT", "--timesteps", "0"], "--timesteps"),
 ])
@@ -155,3 +155,33 @@ def test_errors_are_one_line(argv, message, floor, policy_file, tmp_path, capsys
     assert code == 2
     assert len(err.strip().splitlines()) == 1, err
     assert re.search(message, err), err
+
+
+def test_label_floors_and_plan_with_critical_prm_rl(floor, policy_file, tmp_path, capsys):
+    from cprm.learning.model import CriticalityModel
+    from cprm.learning.preset import Preset
+
+    code, text, err = run(["label", "--family", "office", *SMALL_FLOOR, "--worlds", 2, "--n", 40, "--roots", 10,
+                           "--local-planner", "straight", "--shard-size", 1, "--workers", 1,
+                           "--out", tmp_path / "sl"], capsys)
+    assert code == 0, err
+    assert "2 shards written" in text
+    code, _, err = run(["label", "--family", "narrow2d", "--worlds", 1, "--local-planner", "straight",
+                        "--out", tmp_path / "x"], capsys)
+    assert code == 2 and "--local-planner applies only to floor-plan families" in err
+    preset = Preset.from_dict({"name": "floor-tiny", "family": "office",
+                               "features": {"kind": "local", "dim": 2, "cell_size": 0.1, "patch": 10},
+                               "network": {"type": "mlp", "hidden": [8]}, "planner": {"lam": 2.0}})
+    model = CriticalityModel.untrained(preset).save(tmp_path / "floor-tiny.pt")
+    s, g = two_free_points(floor)
+    out = tmp_path / "crit.json"
+    code, text, err = run(["plan", "--planner", "critical-prm-rl", "--world", floor, "--start", f"{s[0]},{s[1]}",
+                           "--goal", f"{g[0]},{g[1]}", "--policy", policy_file, "--model", model, "--n", 30,
+                           "--trials", 2, "--json", out, "--plot", tmp_path / "crit.png"], capsys)
+    assert code in (0, 1), err
+    data = json.loads(out.read_text())
+    k = round(2.0 * np.log(30))
+    assert data["planner"] == "critical-prm-rl" and data["critical"] == list(range(k))
+    assert f"{k} critical" in text
+    code, _, err = run(["plan", "--planner", "critical-prm-rl", "--world", floor, "--policy", policy_file], capsys)
+    assert code == 2 and "needs --model" in err

@@ -39,7 +39,7 @@ def segment_clear(world, radius, a, b):
 def test_edge_is_kept_exactly_when_every_trial_succeeds(monkeypatch):
     outcomes = np.array([[True] * 20, [True] * 19 + [False], [False] * 20, [True] * 20])
 
-    def fake_rollout(policy, floors, floor, start, goal, rng, config):
+    def fake_rollout(policy, floors, floor, start, goal, rng, config, group=None):
         n = len(start)
         assert n == outcomes.size
         return RolloutResult(outcomes.ravel(), ~outcomes.ravel(), np.ones(n, dtype=np.int64), np.full(n, 2.0))
@@ -47,7 +47,8 @@ def test_edge_is_kept_exactly_when_every_trial_succeeds(monkeypatch):
     monkeypatch.setattr(prm_rl, "rollout", fake_rollout)
     pol = scripted_policy()
     fs = FloorSet([grid(room())], 0.3)
-    t = verify_edges(pol, fs, 0, np.zeros((4, 2)), np.ones((4, 2)), 20, np.random.default_rng(0), pol.config)
+    t = verify_edges(pol, fs, 0, np.zeros((4, 2)), np.ones((4, 2)), 20, np.random.default_rng(0), pol.config,
+                     stop_early=False)
     np.testing.assert_array_equal(t.successes, [20, 19, 0, 20])
     np.testing.assert_array_equal(t.kept(20), [True, False, False, True])
     np.testing.assert_allclose(t.mean_length[[0, 1, 3]], 2.0)
@@ -87,7 +88,7 @@ def test_edges_are_directed(monkeypatch):
     pol = scripted_policy()
     real = prm_rl.rollout
 
-    def east_only(policy, floors, floor, start, goal, rng, config):
+    def east_only(policy, floors, floor, start, goal, rng, config, group=None):
         res = real(policy, floors, floor, start, goal, rng, config)
         res.reached[goal[:, 0] < start[:, 0] + 0.5] = False  # starts lie within 0.3 of their node
         return res
@@ -155,3 +156,40 @@ def test_query_time_excludes_the_build():
     assert t["query"] == pytest.approx(t["link"] + t["search"])
     assert t["total"] == pytest.approx(t["build"] + t["query"])
     assert t["query"] < t["build"]  # the build's 20 x hundreds of rollouts against the query's few
+
+
+def test_stopping_early_keeps_the_same_edges_for_fewer_robot_steps():
+    """Screening one trial per pair, then the rest with each pair stopping at its first
+    failure, decides every pair as running all trials does (a deterministic policy
+    without noise or jitter repeats each trial exactly)."""
+    world = pillar_room()
+    pol = straight_policy()
+    fs = FloorSet([world], 0.3, 0.1)
+    rng = np.random.default_rng(4)
+    a, _ = fs.sample_starts(rng, 0, 60)
+    b, _ = fs.sample_starts(rng, 0, 60)
+    heading = np.zeros(60)
+    full = verify_edges(pol, fs, 0, a, b, 5, np.random.default_rng(0), pol.config, heading, jitter=False,
+                        stop_early=False)
+    early = verify_edges(pol, fs, 0, a, b, 5, np.random.default_rng(0), pol.config, heading, jitter=False)
+    assert 0 < full.kept(5).sum() < 60
+    np.testing.assert_array_equal(early.kept(5), full.kept(5))
+    np.testing.assert_array_equal(full.successes % 5, 0)  # each pair's trials agree
+    assert early.robot_steps < full.robot_steps
+
+
+def test_a_failed_group_stops_its_other_robots():
+    from cprm.nav.rollout import rollout
+
+    world = pillar_room()
+    pol = straight_policy()
+    fs = FloorSet([world], 0.3, 0.0)
+    # group 0: robot 0 drives into the pillar from close by; robot 1 has a long clear run
+    # group 1: the same long clear run
+    start = np.array([[3.0, 2.5, 0.0], [1.0, 1.0, 0.0], [1.0, 1.0, 0.0]])
+    goal = np.array([[5.0, 2.5], [7.0, 1.0], [7.0, 1.0]])
+    res = rollout(pol, fs, 0, start, goal, np.random.default_rng(0), pol.config, group=np.array([0, 0, 1]))
+    assert res.collided[0] and res.aborted is not None
+    np.testing.assert_array_equal(res.aborted, [False, True, False])
+    assert res.reached[2] and not res.reached[1] and not res.timed_out[1]
+    assert res.steps[1] == res.steps[0] < res.steps[2]

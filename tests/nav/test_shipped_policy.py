@@ -43,5 +43,5 @@ def test_kept_edges_hold_up_on_fresh_trials(policy):
     rm = planner.roadmap_
     assert rm is not None and rm.n_edges >= 10
     again = verify_edges(policy, planner.floors, 0, rm.nodes[rm.src], rm.nodes[rm.dst], 20,
-                         np.random.default_rng(99), policy.config)
+                         np.random.default_rng(99), policy.config, stop_early=False)
     assert again.successes.sum() / (20 * rm.n_edges) >= 0.95

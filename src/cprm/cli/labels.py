@@ -29,6 +29,15 @@ from cprm.worlds.families import FAMILIES, parse_param_strings
 @click.option("--robot", type=click.Choice(ROBOTS), default="point", show_default=True,
               help="The robot whose roadmaps are labelled (l-shape: SE(2) states x,y,theta; "
                    "rod: SE(3) states x,y,z,qw,qx,qy,qz).")
+@click.option("--local-planner", type=click.Choice(["policy", "straight"]), default=None,
+              help="Floor plans (family office): PRM-RL roadmaps of policy rollouts (default), or straight-line "
+                   "ones (the SL ablation).")
+@click.option("--policy", type=str, default=None,
+              help="Floor plans: the navigation policy (shipped name or .pt file; default office-ppo).")
+@click.option("--trials", type=int, default=None,
+              help="Floor plans: rollouts per edge and shortcut, all of which must arrive (default 20).")
+@click.option("--max-edge-length", type=float, default=None,
+              help="Floor plans: longest edge or shortcut tried, in metres (default 5).")
 @click.option("--shard-size", type=int, default=50, show_default=True, help="Worlds per shard.")
 @click.option("--grid-cells", type=int, default=None, help="Grid cells per axis (default 100 in 2D, 36 in 3D).")
 @click.option("--executor", type=click.Choice(["local", "ray"]), default="local", show_default=True)
@@ -36,9 +45,12 @@ from cprm.worlds.families import FAMILIES, parse_param_strings
 @click.option("--ray-address", type=str, default=None, help="Connect to this Ray cluster instead of starting one.")
 @click.option("--out", required=True, type=click.Path(file_okay=False))
 def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | None, n: int, roots: int | None,
-          seed: int, smoothing: bool, gamma_multiplier: float, resolution: float | None, robot: str, shard_size: int,
-          grid_cells: int | None, executor: str, workers: int | None, ray_address: str | None, out: str) -> None:
-    """Build and label PRMs on many worlds into a sharded, resumable dataset."""
+          seed: int, smoothing: bool, gamma_multiplier: float, resolution: float | None, robot: str,
+          local_planner: str | None, policy: str | None, trials: int | None, max_edge_length: float | None,
+          shard_size: int, grid_cells: int | None, executor: str, workers: int | None, ray_address: str | None,
+          out: str) -> None:
+    """Build and label PRMs on many worlds (PRM-RL roadmaps on floor plans) into a
+    sharded, resumable dataset."""
     from cprm.labels.job import LabelJob, world_files_job
     from cprm.labels.run import run_label_job
 
@@ -47,6 +59,14 @@ def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | 
         gamma_multiplier=gamma_multiplier, resolution=resolution, shard_size=shard_size, grid_cells=grid_cells,
         robot=robot,
     )
+    floor_flags = {"--local-planner": local_planner, "--policy": policy, "--trials": trials,
+                   "--max-edge-length": max_edge_length}
+    if FAMILIES[family].kind == "grid" and world_files is None:
+        fields.update({k.removeprefix("--").replace("-", "_"): v for k, v in floor_flags.items() if v is not None})
+    else:
+        given = [flag for flag, value in floor_flags.items() if value is not None]
+        if given:
+            raise CprmInputError(f"{given[0]} applies only to floor-plan families (office)")
     if workers is not None and workers < 1:
         raise CprmInputError(f"workers must be >= 1, got {workers}", field="workers")
     if world_files is not None:

@@ -114,21 +114,23 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
     if planner in LEARNED and model is None:
         raise CprmInputError(f"planner {planner} needs --model (a shipped model such as narrow2d-local, or a .pt file)")
     if planner in POLICY_METHODS:
+        learned = planner != "prm-rl"
         unused = [flag for flag, given in (
-            ("--robot", robot != "point"), ("--robot-radius", robot_radius is not None), ("--model", model is not None),
-            ("--lam", lam is not None), ("--candidates-per-sample", gamma is not None),
+            ("--robot", robot != "point"), ("--robot-radius", robot_radius is not None),
+            ("--model", model is not None and not learned), ("--lam", lam is not None and not learned),
+            ("--candidates-per-sample", gamma is not None and not learned),
             ("--connection", connection != "radius"), ("--gamma-multiplier", gamma_multiplier != 1.1),
             ("--query-connection", query_connection is not None), ("--resolution", resolution is not None),
             ("--time-limit", time_limit != 1.0)) if given]
         if unused:
-            raise CprmInputError(f"{unused[0]} does not apply to planner prm-rl: its robot is the policy's disc and "
+            raise CprmInputError(f"{unused[0]} does not apply to planner {planner}: its robot is the policy's disc and "
                                  "its edges are policy rollouts")
         return plan_with_policy(world_path, start, goal, n, seed, policy, max_edge_length, trials, json_out,
-                                save_roadmap, plot_out)
+                                save_roadmap, plot_out, planner, model, lam, gamma)
     policy_only = [flag for flag, value in (("--policy", policy), ("--max-edge-length", max_edge_length),
                                             ("--trials", trials)) if value is not None]
     if policy_only:
-        raise CprmInputError(f"{policy_only[0]} applies only to planner prm-rl")
+        raise CprmInputError(f"{policy_only[0]} applies only to the policy planners ({', '.join(POLICY_METHODS)})")
     n = 2000 if n is None else n
     rcfg = RoadmapConfig(connection=connection, gamma_multiplier=gamma_multiplier)  # type: ignore[arg-type]
     fields: dict[str, Any] = dict(n=n, seed=seed, roadmap=rcfg)
@@ -189,20 +191,33 @@ def draw(out: str, world: World, checker: CollisionChecker, result: Any, planner
 
 def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: int | None, seed: int, policy: str | None,
                      max_edge_length: float | None, trials: int | None, json_out: str | None, save_roadmap: bool,
-                     plot_out: str | None) -> None:
-    """``cprm plan --planner prm-rl``: a PRM-RL roadmap on a floor (ROS map or grid)."""
+                     plot_out: str | None, planner: str = "prm-rl", model: str | None = None,
+                     lam: float | None = None, gamma: float | None = None) -> None:
+    """``cprm plan --planner prm-rl`` (or ``critical-prm-rl``, ``critical-local-prm-rl``):
+    a roadmap of policy rollouts on a floor (ROS map or grid)."""
     from cprm.cli.nav import load_floor
     from cprm.nav.policy import load_policy
+    from cprm.planners.critical_prm_rl import CriticalPRMRLConfig
     from cprm.planners.prm_rl import PRMRLConfig
 
     extra: dict[str, Any] = {k: v for k, v in (("n", n), ("max_edge_length", max_edge_length), ("trials", trials))
                              if v is not None}
-    config = PRMRLConfig(seed=seed, **extra)
-    world = load_floor(world_path, "planner prm-rl")
+    loaded = None
+    config: PRMRLConfig
+    if planner == "prm-rl":
+        config = PRMRLConfig(seed=seed, **extra)
+    else:
+        from cprm.learning.model import load_model
+
+        config = CriticalPRMRLConfig(seed=seed, lam=lam, gamma=gamma, **extra)
+        if model is None:
+            raise CprmInputError(f"planner {planner} needs --model (a floor-plan model such as office-prmrl)")
+        loaded = load_model(model)
+    world = load_floor(world_path, f"planner {planner}")
     s, g, where = endpoints(world, start, goal, world_path)
     policy = policy or "office-ppo"
     nav = load_policy(policy)
-    chosen = make("prm-rl", CollisionChecker.point_robot(world), config, policy=nav)
+    chosen = make(planner, CollisionChecker.point_robot(world), config, loaded, policy=nav)
     try:
         chosen.check_endpoint(s, "start")  # type: ignore[attr-defined]
         chosen.check_endpoint(g, "goal")  # type: ignore[attr-defined]
@@ -214,6 +229,8 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
         data = result.to_json(roadmap=save_roadmap)
         data.update(world=world_path, start=s.tolist(), goal=g.tolist(), config=config_dict(config), policy=policy,
                     robot_radius=nav.config.robot.radius, cprm_version=__version__)
+        if loaded is not None:
+            data.update(model=model, critical=chosen.critical_.tolist())  # type: ignore[attr-defined]
         write_json(json_out, data)
     if plot_out:
         from cprm.nav.plots import plot_floor_plan
@@ -221,9 +238,13 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
         i, j, _ = rm.edges()
         status = f"cost {result.cost:.2f} m" if result.success else "no path"
         plot_floor_plan(plot_out, world, rm.nodes, np.column_stack([i, j]), result.path, s, g,
-                        f"prm-rl, n={config.n}, {config.trials} trials per edge, seed={seed}: {status}")
+                        f"{planner}, n={config.n}, {config.trials} trials per edge, seed={seed}: {status}",
+                        highlight=getattr(chosen, "critical_", None))
     t, st = result.timings, result.collision_stats
     head = f"path found, cost {result.cost:.2f} m, {len(result.path)} waypoints" if result.success else "no path found"
+    if loaded is not None:
+        head += (f"; {len(chosen.critical_)} critical nodes of {config.n}, "  # type: ignore[attr-defined]
+                 f"predicted in {t['predict']:.1f} s")
     click.echo(f"{head}; roadmap {rm.n_nodes} nodes, {rm.n_edges} directed edges of {rm.candidates} candidates "
                f"(edges up to {config.max_edge_length:g} m, {config.trials} rollouts each); "
                f"rollouts: {st['build_rollouts']:,} building ({st['build_robot_steps']:,} robot-steps), "

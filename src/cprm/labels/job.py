@@ -9,11 +9,12 @@ any order, produces the same arrays (see :mod:`cprm.labels.run`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from cprm.robots import ROBOTS
 from cprm.worlds import BoxWorld, generate_world, load_box_world, make_params
 from cprm.worlds.families import GeneratedWorld, get_family
 from cprm.worlds.grid import GridWorld
+
+if TYPE_CHECKING:  # the navigation stack (torch, numba kernels) loads only for floor jobs
+    from cprm.nav.policy import NavPolicy
 
 #: Default occupancy-grid cells per axis, by workspace dimension (the paper's appendix).
 DEFAULT_GRID_CELLS = {2: 100, 3: 36}
@@ -65,6 +69,17 @@ class LabelJob:
     #: Box-world JSON files to label instead of a family, with their SHA-256 digests.
     world_files: list[str] | None = None
     world_digests: list[str] | None = None
+    #: Floor-plan families (kind "grid") only: the roadmap's local planner, ``"policy"``
+    #: (PRM-RL: edges and shortcuts by the 20/20 rollout rule) or ``"straight"`` (the SL
+    #: ablation: the same roadmap with straight-line edges and shortcuts).
+    local_planner: str = "policy"
+    #: The navigation policy (shipped name or file) whose robot, and for ``policy`` whose
+    #: rollouts, make the roadmap; ``policy_digest`` (SHA-256 of its file) is filled in.
+    policy: str = "office-ppo"
+    policy_digest: str | None = None
+    #: Rollouts per edge or shortcut, and the longest one tried (m).
+    trials: int = 20
+    max_edge_length: float = 5.0
 
     @property
     def n_worlds(self) -> int:
@@ -77,9 +92,8 @@ class LabelJob:
     def __post_init__(self) -> None:
         """Reject a job that cannot run, before anything is written."""
         if self.world_files is None:
-            if get_family(self.family).kind == "grid":
-                raise CprmInputError(f"family {self.family} makes occupancy-grid floors for the navigation policy; "
-                                     "cprm label builds straight-line roadmaps on box and wall worlds", field="family")
+            if self.floors:
+                self._check_floor_fields()
             make_params(self.family, self.params)
             if self.worlds < 1:
                 raise CprmInputError(f"worlds must be >= 1, got {self.worlds}", field="worlds")
@@ -99,6 +113,28 @@ class LabelJob:
             raise CprmInputError(f"unknown robot {self.robot!r}; known: {', '.join(ROBOTS)}", field="robot")
         RoadmapConfig(gamma_multiplier=self.gamma_multiplier)
         CollisionConfig(resolution=self.resolution)
+
+    @property
+    def floors(self) -> bool:
+        """Whether the job labels floor plans (PRM-RL or SL roadmaps) rather than PRMs."""
+        return self.world_files is None and get_family(self.family).kind == "grid"
+
+    def _check_floor_fields(self) -> None:
+        if self.local_planner not in ("policy", "straight"):
+            raise CprmInputError(f"local_planner must be 'policy' or 'straight', got {self.local_planner!r}",
+                                 field="local_planner")
+        if self.robot != "point":
+            raise CprmInputError(f"family {self.family}: the robot is the policy's disc; drop robot={self.robot!r}",
+                                 field="robot")
+        from cprm.planners.prm_rl import PRMRLConfig
+
+        PRMRLConfig(n=self.n, trials=self.trials, max_edge_length=self.max_edge_length)
+        digest = policy_digest(self.policy)
+        if self.policy_digest is None:
+            self.policy_digest = digest
+        elif self.policy_digest != digest:
+            raise CprmInputError(f"policy {self.policy}: the file changed since this job was made "
+                                 f"(SHA-256 {digest[:16]}, the job records {self.policy_digest[:16]})", field="policy")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -144,10 +180,65 @@ def load_job_world(job: LabelJob, index: int) -> GeneratedWorld:
     return generate_world(job.family, world_seeds(job, index)[0], job.params)
 
 
+def policy_digest(policy: str) -> str:
+    """SHA-256 of a policy file (shipped name or path), so a dataset records which one made it."""
+    import hashlib
+    from importlib import resources
+
+    path = Path(policy)
+    if path.suffix != ".pt" and not path.exists():
+        entry = resources.files("cprm.policies") / f"{policy}.pt"
+        if not entry.is_file():
+            from cprm.nav.policy import load_policy
+
+            load_policy(policy)  # raises the one-line "unknown policy" error
+        return hashlib.sha256(entry.read_bytes()).hexdigest()
+    return file_digest(path)
+
+
+@functools.lru_cache(maxsize=4)
+def _policy(policy: str) -> NavPolicy:
+    from cprm.nav.policy import load_policy
+
+    return load_policy(policy)
+
+
+def label_floor(job: LabelJob, index: int, world: GridWorld, seeds: tuple[int, int, int]) -> dict[str, Any]:
+    """A floor's roadmap (PRM-RL, or straight-line for the SL ablation) and its labels."""
+    from cprm.labels.policy import policy_betweenness
+    from cprm.planners.prm_rl import PRMRL, PRMRLConfig, StraightLinePRM
+
+    seed_world, seed_roadmap, seed_roots = seeds
+    policy = _policy(job.policy)
+    config = PRMRLConfig(n=job.n, seed=seed_roadmap, trials=job.trials, max_edge_length=job.max_edge_length)
+    planner = (PRMRL(world, policy, config) if job.local_planner == "policy"
+               else StraightLinePRM(world, policy.config.robot.radius, config))
+    labels = policy_betweenness(planner, CriticalityConfig(job.roots, job.smoothing), np.random.default_rng(seed_roots))
+    assert planner.roadmap_ is not None
+    # The floor itself is regenerated from its family and seed when read back; its
+    # occupancy at the model's cell size is cut then (see cprm.learning.features).
+    return {
+        "family": world.family or "",
+        "params": json.dumps(world.params, sort_keys=True),
+        "world_id": np.int64(index),
+        "world_seed": np.int64(seed_world),
+        "states": planner.roadmap_.nodes,
+        "scores": labels.scores,
+        "bounds": world.bounds,
+        "box_min": np.zeros((0, 2)),
+        "box_max": np.zeros((0, 2)),
+        "exact": np.zeros(0),
+        "grid": np.zeros((0, 0), dtype=np.uint8),
+        "grid_resolution": np.float64(world.resolution),
+    }
+
+
 def label_world(job: LabelJob, index: int) -> dict[str, Any]:
     """Build and label world ``index``; a pure function of its arguments."""
     seed_world, seed_roadmap, seed_roots = world_seeds(job, index)
     world = load_job_world(job, index)
+    if isinstance(world, GridWorld):
+        return label_floor(job, index, world, (seed_world, seed_roadmap, seed_roots))
     if job.world_files is not None:
         seed_world = world.seed if world.seed is not None else -1  # the file's own seed, if it has one
     try:
@@ -156,7 +247,6 @@ def label_world(job: LabelJob, index: int) -> dict[str, Any]:
         roadmap = UniformPRM(checker, config).build().roadmap_
         assert roadmap is not None
         labels = betweenness(roadmap, CriticalityConfig(job.roots, job.smoothing), np.random.default_rng(seed_roots))
-        assert not isinstance(world, GridWorld)  # LabelJob rejects grid families
         grid = world.rasterize(job.grid_cells or DEFAULT_GRID_CELLS[world.dim])
     except CprmInputError as exc:
         source = job.world_files[index] if job.world_files is not None else f"world {index}"

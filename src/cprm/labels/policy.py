@@ -18,13 +18,13 @@ from numpy.typing import NDArray
 
 from cprm.arrays import unique_ints
 from cprm.labels.criticality import CriticalityConfig, CriticalityResult, choose_roots, tree_betweenness
-from cprm.planners.prm_rl import PRMRL
+from cprm.planners.prm_rl import FloorPRM
 
 
 class _PolicyShortcuts:
     """Shortcut validity by the 20/20 rollout rule, cached by pair key ``a * n + b``."""
 
-    def __init__(self, planner: PRMRL):
+    def __init__(self, planner: FloorPRM):
         rm = planner.roadmap_
         assert rm is not None
         self.planner, self.n = planner, rm.n_nodes
@@ -48,10 +48,11 @@ class _PolicyShortcuts:
         return np.fromiter((self.known[k] for k in keys.tolist()), dtype=bool, count=keys.size)
 
 
-def policy_betweenness(planner: PRMRL, config: CriticalityConfig | None = None,
+def policy_betweenness(planner: FloorPRM, config: CriticalityConfig | None = None,
                        rng: np.random.Generator | None = None) -> CriticalityResult:
     """Betweenness of every node of ``planner``'s roadmap (built if needed), smoothed by
-    its policy; ``motions_checked`` counts the shortcuts that needed rollouts."""
+    its own edge rule (the policy's rollouts for :class:`PRMRL`, the straight line for
+    :class:`StraightLinePRM`); ``motions_checked`` counts the shortcuts it tested."""
     cfg = config or CriticalityConfig()
     if planner.roadmap_ is None:
         planner.build()

@@ -8,6 +8,11 @@ state's offset inside its cell (in [-0.5, 0.5) per axis). Rigid bodies append th
 orientation (cos θ, sin θ for SE(2); the quaternion with qw >= 0 for SE(3); for
 the rod the outer product of its axis with itself, :func:`axis_features`).
 
+*Metric* local features (``cell_size`` set: floor plans, whose sizes differ) cut the
+patch from the world's own occupancy at cells of ``cell_size`` metres counted from its
+lower corner, so a patch always covers ``patch * cell_size`` metres; many floors stack
+by padding the smaller grids with occupied cells.
+
 Cells outside the world count as **occupied**: the world's boundary blocks the robot
 exactly as a wall does, so a patch at the edge looks like one next to a wall.
 
@@ -57,6 +62,15 @@ class WorldInputs:
     counts: NDArray[np.int32] | None = None
     #: ``float32[W, exact_size]`` exact vectors (exact features).
     exact: NDArray[np.float32] | None = None
+    #: ``float[W, d]`` cell side and ``int[W, d]`` grid cells per axis of each world
+    #: (local features; default: ``grid_cells`` cells stretched over the bounds).
+    cell: NDArray[np.float64] | None = None
+    cells: NDArray[np.intp] | None = None
+
+    def __post_init__(self) -> None:
+        if self.spec.kind == "local" and self.cell is None:
+            self.cell = (self.bounds[:, :, 1] - self.bounds[:, :, 0]) / self.spec.grid_cells
+            self.cells = np.full(self.cell.shape, self.spec.grid_cells, dtype=np.intp)
 
     @property
     def n_worlds(self) -> int:
@@ -75,6 +89,36 @@ def coarse_grid(world: World, cells: int) -> NDArray[np.bool_]:
     axes = [b[k, 0] + (b[k, 1] - b[k, 0]) * (np.arange(cells) + 0.5) / cells for k in range(world.dim)]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, world.dim)
     return world.points_collide(centres).reshape((cells,) * world.dim)
+
+
+def metric_grid(world: World, cell_size: float) -> NDArray[np.bool_]:
+    """The world's occupancy at cells of ``cell_size`` from its lower corner, by the
+    cell-centre rule (a floor at that resolution, from that corner, is its own grid)."""
+    from cprm.worlds.grid import GridWorld
+
+    b = world.bounds
+    if isinstance(world, GridWorld) and math.isclose(world.resolution, cell_size, rel_tol=1e-9) and np.allclose(
+            world.origin, b[:, 0]):
+        return np.asarray(world.blocked, dtype=bool)
+    shape = [max(1, int(math.ceil((b[k, 1] - b[k, 0]) / cell_size - 1e-9))) for k in range(world.dim)]
+    axes = [b[k, 0] + cell_size * (np.arange(shape[k]) + 0.5) for k in range(world.dim)]
+    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, world.dim)
+    return world.points_collide(centres).reshape(shape)
+
+
+def metric_inputs(spec: FeatureSpec, worlds: list[World]) -> WorldInputs:
+    """Metric inputs of one or more worlds, the smaller grids padded with occupied cells."""
+    assert spec.cell_size is not None
+    grids = [metric_grid(w, spec.cell_size) for w in worlds]
+    shape = np.max([g.shape for g in grids], axis=0)
+    canvas = np.ones((len(grids), *shape), dtype=np.uint8)
+    for k, g in enumerate(grids):
+        canvas[k][tuple(slice(0, n) for n in g.shape)] = g
+    bounds = np.stack([w.bounds for w in worlds]).astype(np.float64)
+    padded = np.stack([_pad(g, spec.patch) for g in canvas])
+    return WorldInputs(spec, bounds, padded=padded, counts=_window_counts(padded, spec.patch),
+                       cell=np.full((len(worlds), spec.dim), float(spec.cell_size)),
+                       cells=np.array([g.shape for g in grids], dtype=np.intp))
 
 
 def _pad(grid: NDArray[np.bool_] | NDArray[np.uint8], patch: int) -> NDArray[np.uint8]:
@@ -120,6 +164,8 @@ def world_inputs(spec: FeatureSpec, world: World) -> WorldInputs:
     """The conditioning input y of one world (Algorithm 1, line 1)."""
     check_world(spec, world)
     bounds = world.bounds[None].astype(np.float64)
+    if spec.cell_size is not None:
+        return metric_inputs(spec, [world])
     if spec.kind == "exact":
         return WorldInputs(spec, bounds, exact=np.asarray(world.exact, dtype=np.float32)[None])  # type: ignore[attr-defined]
     grid = coarse_grid(world, spec.grid_cells)
@@ -181,9 +227,9 @@ def _check_states(spec: FeatureSpec, states: NDArray[np.float64]) -> NDArray[np.
 def _corners(inputs: WorldInputs, pos: NDArray[np.float64], w: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """Each state's patch corner (in padded-grid cells) and its offset inside its cell."""
     spec = inputs.spec
-    lo, hi = inputs.bounds[w, :, 0], inputs.bounds[w, :, 1]
-    u = (pos - lo) / (hi - lo) * spec.grid_cells
-    cell = np.clip(np.floor(u).astype(np.intp), 0, spec.grid_cells - 1)
+    assert inputs.cell is not None and inputs.cells is not None
+    u = (pos - inputs.bounds[w, :, 0]) / inputs.cell[w]
+    cell = np.clip(np.floor(u).astype(np.intp), 0, inputs.cells[w] - 1)
     return cell - spec.patch // 2 + spec.patch, u - cell - 0.5
 
 

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from cprm.errors import CprmInputError
 from cprm.learning.features import WorldInputs, compute_features, distinct_cell_patches, empty_patches, world_inputs
 from cprm.learning.networks import ConvNet, MLPNet, build_network
-from cprm.learning.preset import Preset
+from cprm.learning.preset import FeatureSpec, Preset
 from cprm.worlds.base import World
 
 MODEL_FORMAT = "cprm-model"
@@ -247,7 +247,11 @@ def _from_checkpoint(data: Any, source: str) -> CriticalityModel:
         if key not in data:
             raise CprmInputError(f"{source}: checkpoint lacks {key!r}")
     preset = Preset.from_dict(data["preset"], f"{source}: preset")
-    if preset.to_dict()["features"] != data["features"]:
+    try:  # fields added since the checkpoint was written take their defaults on both sides
+        stored = FeatureSpec(**data["features"]) if isinstance(data["features"], dict) else None
+    except TypeError:
+        stored = None
+    if stored != preset.features:
         raise CprmInputError(f"{source}: the feature spec disagrees with the preset's")
     network = build_network(preset.network, preset.features)
     weights = {k: v.float() for k, v in data["state_dict"].items()}

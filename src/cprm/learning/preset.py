@@ -38,6 +38,10 @@ class FeatureSpec:
     dim: int = 2
     #: Coarse grid cells per axis of the whole world (local features).
     grid_cells: int = 100
+    #: Metric local features (floor plans, whose size varies): cut the patch from the
+    #: world's occupancy at cells of this side (m), counted from its lower corner, in
+    #: place of a ``grid_cells`` grid stretched over the world.
+    cell_size: float | None = None
     #: Patch cells per axis, centred on the state's cell (local features).
     patch: int = 10
     #: Length of the exact world vector (exact features).
@@ -58,7 +62,11 @@ class FeatureSpec:
             raise CprmInputError(f"{where}.dim must be 2 or 3, got {self.dim!r}")
         if self.orientation not in ORIENTATIONS:
             raise CprmInputError(f"{where}.orientation must be one of {ORIENTATIONS}, got {self.orientation!r}")
-        if self.kind == "local" and not (1 <= self.patch <= self.grid_cells):
+        if self.cell_size is not None and (self.kind != "local" or isinstance(self.cell_size, bool)
+                                           or not isinstance(self.cell_size, (int, float)) or not self.cell_size > 0):
+            raise CprmInputError(f"{where}.cell_size must be a positive number of metres, for local features; "
+                                 f"got {self.cell_size!r}")
+        if self.kind == "local" and self.cell_size is None and not (1 <= self.patch <= self.grid_cells):
             raise CprmInputError(f"{where}: patch={self.patch} must lie in 1..grid_cells={self.grid_cells}")
         if self.kind == "exact" and self.exact_size < 1:
             raise CprmInputError(f"{where}.exact_size must be >= 1, got {self.exact_size}")
@@ -202,6 +210,14 @@ class DatasetPreset:
     robot: str = "point"
     #: Worlds of the held-out evaluation dataset ``cprm train-default`` labels.
     held_out_worlds: int = 100
+    #: Worlds per shard (a floor plan takes minutes: one each, so a stop loses little).
+    shard_size: int = 50
+    #: Floor plans only (see :class:`cprm.labels.job.LabelJob`): ``"policy"`` (PRM-RL
+    #: roadmaps) or ``"straight"`` (the SL ablation), the policy, its trials and range.
+    local_planner: str = "policy"
+    policy: str = "office-ppo"
+    trials: int = 20
+    max_edge_length: float = 5.0
 
     @property
     def folder(self) -> str:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cprm.errors import CprmInputError
 from cprm.labels.job import LabelJob
@@ -19,6 +20,7 @@ from cprm.labels.store import MANIFEST, first_difference, read_manifest, shard_p
 from cprm.learning.evaluation import RankingScores, evaluate, held_out_worlds
 from cprm.learning.preset import Preset, load_preset
 from cprm.learning.training import TrainReport, load_labelled_states, train_model
+from cprm.worlds.families import get_family
 
 #: Where the shipped models live (package data).
 MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
@@ -40,11 +42,11 @@ class DefaultModel:
 def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
     """The label job behind a preset's training (or held-out) dataset."""
     d = preset.dataset
-    if held_out:
-        return LabelJob(family=d.family, params=d.params, worlds=d.held_out_worlds, n=d.n, roots=d.roots,
-                        seed=HELD_OUT_SEED, robot=d.robot)
-    return LabelJob(family=d.family, params=d.params, worlds=d.worlds, n=d.n, roots=d.roots, seed=d.seed,
-                    robot=d.robot)
+    floor: dict[str, Any] = {"local_planner": d.local_planner, "policy": d.policy, "trials": d.trials,
+             "max_edge_length": d.max_edge_length} if get_family(d.family).kind == "grid" else {}
+    worlds, seed = (d.held_out_worlds, HELD_OUT_SEED) if held_out else (d.worlds, d.seed)
+    return LabelJob(family=d.family, params=d.params, worlds=worlds, n=d.n, roots=d.roots, seed=seed, robot=d.robot,
+                    shard_size=d.shard_size, **floor)
 
 
 def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:

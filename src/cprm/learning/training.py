@@ -22,12 +22,13 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from cprm.errors import CprmInputError
-from cprm.labels.store import iter_shards, read_manifest
-from cprm.learning.features import WorldInputs, compute_features, stacked_inputs, state_width, symmetric_features
+from cprm.labels.store import iter_shards, read_manifest, world_from_shard
+from cprm.learning.features import WorldInputs, compute_features, metric_inputs, stacked_inputs, state_width, symmetric_features
 from cprm.learning.model import CriticalityModel
 from cprm.learning.networks import build_network
 from cprm.learning.preset import Preset
 from cprm.provenance import load_average, provenance
+from cprm.worlds.base import World
 
 
 @dataclass
@@ -55,7 +56,10 @@ def load_labelled_states(data: str | Path, preset: Preset) -> LabelledStates:
     manifest = read_manifest(folder)
     spec = preset.features
     parts: dict[str, list[np.ndarray]] = {k: [] for k in ("states", "scores", "counts", "bounds", "grid", "exact")}
+    worlds: list[World] = []  # metric features cut their grids from the worlds themselves
     for arrays in iter_shards(folder):
+        if spec.cell_size is not None:
+            worlds += [world_from_shard(arrays, k).world for k in range(len(arrays["world_ids"]))]
         parts["states"].append(arrays["states"])
         parts["scores"].append(arrays["scores"])
         parts["counts"].append(np.diff(arrays["offsets"]))
@@ -76,7 +80,8 @@ def load_labelled_states(data: str | Path, preset: Preset) -> LabelledStates:
     if exact is not None and np.isnan(exact).any():
         raise CprmInputError(f"{folder}: some worlds lack an exact representation; use local features")
     try:
-        inputs = stacked_inputs(spec, bounds, np.concatenate(parts["grid"]), exact)
+        inputs = (metric_inputs(spec, worlds) if spec.cell_size is not None
+                  else stacked_inputs(spec, bounds, np.concatenate(parts["grid"]), exact))
     except CprmInputError as exc:
         raise CprmInputError(f"{folder}: {exc}") from None
     counts = np.concatenate(parts["counts"])

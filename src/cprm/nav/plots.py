@@ -15,15 +15,20 @@ from cprm.worlds.grid import GridWorld
 
 def plot_floor_plan(path_png: str | os.PathLike, world: GridWorld, nodes: FloatArray, edges: np.ndarray,
                     path: FloatArray, start: FloatArray, goal: FloatArray, title: str = "",
-                    traces: list[FloatArray] | None = None, reached: np.ndarray | None = None) -> None:
-    """The floor, the roadmap (directed edges drawn as lines), the path, and optionally
-    rollout traces: green runs arrived, orange ones did not (a cross where they ended)."""
+                    traces: list[FloatArray] | None = None, reached: np.ndarray | None = None,
+                    highlight: np.ndarray | None = None) -> None:
+    """The floor, the roadmap (directed edges drawn as lines), the path, the nodes
+    ``highlight`` indexes (critical states) as red stars, and optionally rollout traces:
+    green runs arrived, orange ones did not (a cross where they ended)."""
     space = BoxSpace(world.bounds)
     w, h = (world.bounds[:, 1] - world.bounds[:, 0])
     fig, ax = plt.subplots(figsize=(8, max(3.0, 8 * h / w)), layout="constrained")
     draw_world(ax, world)
     note = draw_roadmap(ax, space, np.asarray(nodes).reshape(-1, 2), np.asarray(edges, dtype=np.intp).reshape(-1, 2))
     draw_path(ax, space, np.asarray(path).reshape(-1, 2), np.asarray(start)[:2], np.asarray(goal)[:2])
+    if highlight is not None and len(highlight):
+        crit = np.asarray(nodes).reshape(-1, 2)[np.asarray(highlight, dtype=np.intp)]
+        ax.plot(crit[:, 0], crit[:, 1], "*", color="tab:red", ms=9, zorder=7, label=f"critical ({len(crit)})")
     if traces:
         ok = np.ones(len(traces), dtype=bool) if reached is None else np.asarray(reached)
         for t, good in zip(traces, ok):

@@ -32,21 +32,28 @@ class RolloutResult:
     #: ``traces[k]`` is robot k's ``(x, y, heading)`` after each step, start included
     #: (only when asked for).
     traces: list[FloatArray] | None = None
+    #: Robots stopped because another of their group failed (``group`` rollouts only).
+    aborted: NDArray[np.bool_] | None = None
 
     @property
     def timed_out(self) -> NDArray[np.bool_]:
-        return ~self.reached & ~self.collided
+        out = ~self.reached & ~self.collided
+        return out if self.aborted is None else out & ~self.aborted
 
 
 def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int, start: FloatArray,
             goal: FloatArray, rng: np.random.Generator, config: NavConfig | None = None,
             max_steps: NDArray[np.int64] | int | None = None, record: bool = False,
-            batch: int = 16384) -> RolloutResult:
+            batch: int = 16384, group: NDArray[np.int64] | None = None) -> RolloutResult:
     """Drive robots from ``start[n, 3]`` poses to ``goal[n, 2]`` with ``policy``.
 
     ``config`` sets the noise and limits (default: the policy's own). ``max_steps``
     defaults to the simulator's time limit for each straight-line distance. Robots are
     simulated ``batch`` at a time to bound memory.
+
+    ``group[k]`` (non-negative ids) ties robots together for an all-or-nothing test: as
+    soon as one robot of a group collides or runs out of time, the others of its group
+    stop where they are (``aborted``), since the group has failed whatever they do.
     """
     cfg = config or policy.config
     start = np.asarray(start, dtype=np.float64).reshape(-1, 3)
@@ -58,6 +65,9 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
     steps = np.zeros(n, dtype=np.int64)
     length = np.zeros(n)
     traces: list[FloatArray] | None = [] if record else None
+    groups = None if group is None else np.broadcast_to(np.asarray(group, dtype=np.int64), (n,))
+    failed = None if groups is None else np.zeros(int(groups.max(initial=-1)) + 1, dtype=bool)
+    aborted = None if groups is None else np.zeros(n, dtype=bool)
     for lo in range(0, n, batch):
         sl = slice(lo, min(n, lo + batch))
         m = sl.stop - sl.start
@@ -67,6 +77,10 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
             sim.step_limit[:] = np.broadcast_to(np.asarray(max_steps, dtype=np.int64), (n,))[sl]
         active = np.arange(m)
         obs = sim.observe()
+        if groups is not None and failed is not None and aborted is not None:  # groups that failed in an earlier batch
+            skip = failed[groups[lo + active]]
+            aborted[lo + active[skip]] = True
+            active, obs = active[~skip], obs[~skip]
         frames = [sim.pose.copy()] if record else []  # finished robots stand still in later frames
         while active.size:
             before = sim.pose[active, :2].copy()
@@ -79,12 +93,18 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
             reached[lo + fin] = r.reached[done]
             collided[lo + fin] = r.collided[done]
             steps[lo + fin] = sim.steps[fin]
+            if groups is not None and failed is not None and aborted is not None:
+                failed[groups[lo + fin[~r.reached[done]]]] = True
+                stop = failed[groups[lo + active]] & ~done
+                aborted[lo + active[stop]] = True
+                steps[lo + active[stop]] = sim.steps[active[stop]]
+                done = done | stop
             active = active[~done]
             obs = r.observation[~done]
         if traces is not None:
             stack = np.stack(frames, axis=1)  # [robot, frame, 3]
             traces.extend(stack[k, : steps[lo + k] + 1] for k in range(m))
-    return RolloutResult(reached, collided, steps, length, traces)
+    return RolloutResult(reached, collided, steps, length, traces, aborted)
 
 
 @dataclass

@@ -65,15 +65,16 @@ class PRMConfig:
 
     @classmethod
     def from_config(cls: type[ConfigT], config: PRMConfig | None) -> ConfigT:
-        """``config`` as this class: a subclass config passes through; a plain
-        :class:`PRMConfig` keeps its fields and gets this class's defaults for the rest."""
+        """``config`` as this class: a subclass config passes through; another keeps the
+        fields both classes have and gets this class's defaults for the rest."""
         if config is None:
             return cls()
         if isinstance(config, cls):
             return config
         if not isinstance(config, PRMConfig):
             raise CprmInputError(f"a {cls.__name__} needs a PRMConfig, got {type(config).__name__}")
-        base = {f: getattr(config, f) for f in PRMConfig.__dataclass_fields__}
+        # every field the two classes share (a PRM-RL config keeps its range and trials)
+        base = {f: getattr(config, f) for f in type(config).__dataclass_fields__ if f in cls.__dataclass_fields__}
         if base["query_connection"] == PRMConfig.query_connection and "query_connection" in cls.__dataclass_fields__:
             # A plain config's query connection is the base default; keep this class's own.
             base["query_connection"] = cls.__dataclass_fields__["query_connection"].default

@@ -11,7 +11,8 @@ An edge weighs its straight-line length, as in a PRM, so costs compare across lo
 planners; the mean distance its rollouts drove (which stops within the goal tolerance)
 is kept beside it.
 
-All candidate edges times all trials run as one batched simulation
+:class:`StraightLinePRM` is the same roadmap with straight-line edges (the paper's SL
+ablation labels it). All candidate edges times all trials run as one batched simulation
 (:func:`cprm.nav.rollout.rollout`). Queries link the start to the nodes it can reach and
 the nodes that reach the goal by the same rule, then run Dijkstra; the roadmap itself
 never changes, so one build serves many queries.
@@ -51,6 +52,10 @@ class PRMRLConfig(PRMConfig):
     noise: bool = True
     #: Nodes clear the robot by this much more than its radius (m).
     node_margin: float = 0.1
+    #: Link radius between roadmap nodes (m; ``None``: ``max_edge_length``). Critical
+    #: PRM-RL links its ordinary nodes within this r_n and its critical ones, the start
+    #: and the goal as far as the policy reaches (``max_edge_length``).
+    radius: float | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -59,6 +64,13 @@ class PRMRLConfig(PRMConfig):
                                  field="max_edge_length")
         if isinstance(self.trials, bool) or not isinstance(self.trials, (int, np.integer)) or self.trials < 1:
             raise CprmInputError(f"trials must be an integer >= 1, got {self.trials!r}", field="trials")
+        if self.radius is not None and not (0 < self.radius <= self.max_edge_length):
+            raise CprmInputError(f"radius must lie in (0, max_edge_length={self.max_edge_length:g}], got {self.radius}",
+                                 field="radius")
+
+    @property
+    def link_radius(self) -> float:
+        return self.max_edge_length if self.radius is None else self.radius
 
 
 class PolicyRoadmap:
@@ -105,83 +117,113 @@ class EdgeTest:
 
 
 def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: FloatArray, trials: int,
-               rng: np.random.Generator, config: NavConfig, heading: FloatArray | None = None,
-               jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
-    """Roll out ``trials`` times from each ``a[k]`` to ``b[k]`` (all in one batch) and
-    count the successes. ``heading[k]`` fixes pair k's start heading (NaN, or no
-    ``heading``: uniform, drawn per trial); where ``jitter`` holds, each trial starts uniformly within the goal tolerance
-    of ``a[k]`` (at ``a[k]`` itself where that spot is not free)."""
-    m = len(a)
+                 rng: np.random.Generator, config: NavConfig, heading: FloatArray | None = None,
+                 jitter: NDArray[np.bool_] | bool = True, stop_early: bool = True, screen: int = 1) -> EdgeTest:
+    """Roll out ``trials`` times from each ``a[k]`` to ``b[k]`` and count the successes.
+
+    ``heading[k]`` fixes pair k's start heading (NaN, or no ``heading``: uniform, drawn
+    per trial); where ``jitter`` holds, each trial starts uniformly within the goal
+    tolerance of ``a[k]`` (at ``a[k]`` itself where that spot is not free).
+
+    An edge needs every trial to arrive, so with ``stop_early`` (the default) failing
+    pairs are not driven to the end: first ``screen`` trials of every pair run in one
+    batch, then the other trials of the pairs that passed, each pair's trials stopping
+    at its first failure. Most candidates behind a wall fail every trial, and then cost
+    ``screen`` rollouts instead of ``trials`` (the office bench: about 2x fewer
+    robot-steps). ``successes`` is then exact only for the pairs that never failed;
+    ``stop_early=False`` runs all trials of all pairs to their end.
+    """
     t0 = time.perf_counter()
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+    m = len(a)
+    head = None if heading is None else np.asarray(heading, dtype=np.float64)
+    jit = np.broadcast_to(np.asarray(jitter, dtype=bool), (m,))
+    if not stop_early or not 1 <= screen < trials:
+        ok, length, steps = _trials(policy, floors, floor, a, b, trials, rng, config, head, jit, stop_early)
+    else:
+        ok1, len1, steps = _trials(policy, floors, floor, a, b, screen, rng, config, head, jit, True)
+        ok, length = ok1.copy(), len1.copy()
+        live = np.flatnonzero(ok1 == screen)
+        ok2, len2, steps2 = _trials(policy, floors, floor, a[live], b[live], trials - screen, rng, config,
+                                    None if head is None else head[live], jit[live], True)
+        ok[live] += ok2
+        length[live] += len2
+        steps += steps2
+    mean = np.where(ok > 0, length / np.maximum(ok, 1), np.inf)
+    return EdgeTest(ok, mean, steps, time.perf_counter() - t0)
+
+
+def _trials(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: FloatArray, trials: int,
+            rng: np.random.Generator, config: NavConfig, heading: FloatArray | None, jitter: NDArray[np.bool_],
+            stop_early: bool) -> tuple[NDArray[np.int64], FloatArray, int]:
+    """``trials`` rollouts of every pair in one batch: successes, summed driven length of
+    the successful ones, and robot-steps."""
+    m = len(a)
     if m == 0:
-        return EdgeTest(np.zeros(0, dtype=np.int64), np.zeros(0), 0, 0.0)
-    rep_a = np.repeat(np.asarray(a, dtype=np.float64).reshape(-1, 2), trials, axis=0)
-    rep_b = np.repeat(np.asarray(b, dtype=np.float64).reshape(-1, 2), trials, axis=0)
+        return np.zeros(0, dtype=np.int64), np.zeros(0), 0
+    rep_a = np.repeat(a, trials, axis=0)
+    rep_b = np.repeat(b, trials, axis=0)
     h = rng.uniform(-np.pi, np.pi, m * trials)
     if heading is not None:
-        fixed = np.repeat(np.asarray(heading, dtype=np.float64), trials)
+        fixed = np.repeat(heading, trials)
         h = np.where(np.isnan(fixed), h, fixed)
     radius = config.robot.goal_tolerance * np.sqrt(rng.random(m * trials))
     angle = rng.uniform(-np.pi, np.pi, m * trials)
     moved = rep_a + radius[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
-    use = np.repeat(np.broadcast_to(jitter, (m,)), trials) & ~floors.collides(moved, floor)
+    use = np.repeat(jitter, trials) & ~floors.collides(moved, floor)
     rep_a = np.where(use[:, None], moved, rep_a)
-    res = rollout(policy, floors, floor, np.column_stack([rep_a, h]), rep_b, rng, config)
+    group = np.repeat(np.arange(m), trials) if stop_early else None
+    res = rollout(policy, floors, floor, np.column_stack([rep_a, h]), rep_b, rng, config, group=group)
     ok = res.reached.reshape(m, trials)
-    lengths = np.where(ok, res.length.reshape(m, trials), 0.0)
-    successes = ok.sum(axis=1)
-    mean = np.where(successes > 0, lengths.sum(axis=1) / np.maximum(successes, 1), np.inf)
-    return EdgeTest(successes, mean, int(res.steps.sum()), time.perf_counter() - t0)
+    length = np.where(ok, res.length.reshape(m, trials), 0.0).sum(axis=1)
+    return ok.sum(axis=1).astype(np.int64), length, int(res.steps.sum())
 
 
-class PRMRL:
-    """PRM-RL on one floor (a :class:`GridWorld`), with a navigation policy."""
+class FloorPRM:
+    """A directed roadmap on one floor (a :class:`GridWorld`) for a disc robot, whose edge
+    rule is :meth:`try_pairs`: :class:`PRMRL` rolls out the policy, :class:`StraightLinePRM`
+    sweeps the disc along the segment."""
 
-    name = "prm-rl"
+    name = "floor-prm"
 
-    def __init__(self, world: GridWorld, policy: NavPolicy, config: PRMRLConfig | None = None,
+    def __init__(self, world: GridWorld, robot_radius: float, config: PRMRLConfig | None = None,
                  floors: FloorSet | None = None):
         if not isinstance(world, GridWorld) or world.dim != 2:
-            raise CprmInputError(f"prm-rl plans on 2D occupancy grids (ROS maps), got {world!r}", field="world")
+            raise CprmInputError(f"{self.name} plans on 2D occupancy grids (ROS maps), got {world!r}", field="world")
         self.world = world
-        self.policy = policy
         self.config = PRMRLConfig.from_config(config)
-        self.sim_config = policy.config if self.config.noise else policy.config.without_noise()
-        self.floors = floors or FloorSet([world], policy.config.robot.radius, self.config.node_margin)
+        self.floors = floors or FloorSet([world], robot_radius, self.config.node_margin)
         self.rng = np.random.default_rng(self.config.seed)
         self.roadmap_: PolicyRoadmap | None = None
         self.build_: BuildInfo | None = None
-        #: Rollouts (and robot-steps) of the roadmap build, of the last query, and of any
+        #: Edge tests (and robot-steps) of the roadmap build, of the last query, and of any
         #: other phase that used :meth:`try_pairs` (labelling).
         self.stats = {"build_rollouts": 0, "build_robot_steps": 0, "query_rollouts": 0, "query_robot_steps": 0}
 
-    def _candidates(self, a: FloatArray, b: FloatArray, nodes_a: bool = True,
-                    nodes_b: bool = True) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """Index pairs (into ``a``, ``b``) within ``max_edge_length`` and in one region.
-        Nodes sit on free cells; a user's start or goal (``nodes_* = False``) may sit
-        nearer a wall and is labelled by where the robot fits."""
-        pairs = cKDTree(a).query_ball_tree(cKDTree(b), self.config.max_edge_length)
+    def try_pairs(self, phase: str, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
+                  jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
+        """The edge rule on pairs ``a[k] -> b[k]``, counted in ``stats`` under ``phase``."""
+        raise NotImplementedError
+
+    def _candidates(self, a: FloatArray, b: FloatArray, nodes_a: bool = True, nodes_b: bool = True,
+                    radius: float | None = None) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """Index pairs (into ``a``, ``b``) within ``radius`` (default ``max_edge_length``)
+        and in one region. Nodes sit on free cells; a user's start or goal (``nodes_* =
+        False``) may sit nearer a wall and is labelled by where the robot fits."""
+        pairs = cKDTree(a).query_ball_tree(cKDTree(b), radius or self.config.max_edge_length)
         i = np.repeat(np.arange(len(a)), [len(p) for p in pairs]).astype(np.intp)
         j = np.concatenate([np.asarray(p, dtype=np.intp) for p in pairs]) if pairs else np.zeros(0, dtype=np.intp)
         ra, rb = self.floors.region(a, 0, margin=nodes_a), self.floors.region(b, 0, margin=nodes_b)
         keep = (ra[i] == rb[j]) & (ra[i] >= 0)
         return i[keep], j[keep]
 
-    def try_pairs(self, phase: str, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
-                  jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
-        """The edge rule on pairs ``a[k] -> b[k]`` (:func:`verify_edges` with this planner's
-        policy, trials, noise and generator), counted in ``stats`` under ``phase``."""
-        t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter)
-        self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + len(a) * self.config.trials
-        self.stats[f"{phase}_robot_steps"] = self.stats.get(f"{phase}_robot_steps", 0) + t.robot_steps
-        return t
-
-    def build(self) -> PRMRL:
+    def build(self) -> FloorPRM:
         """Sample the nodes and keep the candidate edges every rollout completes."""
         t0 = time.perf_counter()
         nodes, _ = self.floors.sample_starts(self.rng, 0, self.config.n)
         t1 = time.perf_counter()
-        i, j = self._candidates(nodes, nodes)
+        i, j = self._candidates(nodes, nodes, radius=self.config.link_radius)
         off = i != j
         i, j = i[off], j[off]
         test = self.try_pairs("build", nodes[i], nodes[j])
@@ -189,8 +231,8 @@ class PRMRL:
         t2 = time.perf_counter()
         self.roadmap_ = PolicyRoadmap(nodes, i[keep], j[keep], test.mean_length[keep], len(i))
         free = float(self.floors.free_count[0]) * self.world.resolution ** 2
-        # PRM-RL has no PRM* radius: the link radius is max_edge_length, gamma unused (0).
-        self.build_ = BuildInfo(self.config.max_edge_length, None, free, 0.0,
+        # PRM-RL has no PRM* radius: the link radius is the config's, gamma unused (0).
+        self.build_ = BuildInfo(self.config.link_radius, None, free, 0.0,
                                 {"prepare": 0.0, "sample": t1 - t0, "connect": t2 - t1, "build": t2 - t0})
         return self
 
@@ -256,3 +298,44 @@ class PRMRL:
         return PlanResult(self.name, math.isfinite(cost), cost, path, timings, rm, self.build_,  # type: ignore[arg-type]
                           dict(self.stats))
 
+
+class PRMRL(FloorPRM):
+    """PRM-RL on one floor, with a navigation policy as the local planner."""
+
+    name = "prm-rl"
+
+    def __init__(self, world: GridWorld, policy: NavPolicy, config: PRMRLConfig | None = None,
+                 floors: FloorSet | None = None):
+        super().__init__(world, policy.config.robot.radius, config, floors)
+        self.policy = policy
+        self.sim_config = policy.config if self.config.noise else policy.config.without_noise()
+
+    def try_pairs(self, phase: str, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
+                  jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
+        """The edge rule on pairs ``a[k] -> b[k]`` (:func:`verify_edges` with this planner's
+        policy, trials, noise and generator), counted in ``stats`` under ``phase``."""
+        t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter)
+        self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + len(a) * self.config.trials
+        self.stats[f"{phase}_robot_steps"] = self.stats.get(f"{phase}_robot_steps", 0) + t.robot_steps
+        return t
+
+
+class StraightLinePRM(FloorPRM):
+    """The same roadmap with straight-line edges: a pair is an edge when the disc swept
+    along the segment stays free (:meth:`FloorSet.segment_free`). The paper's SL
+    ablation labels these roadmaps and plans with the policy; as a planner it answers
+    what a straight-line PRM on the floor would. Tests count as ``*_rollouts``, with no
+    robot-steps."""
+
+    name = "prm-sl"
+
+    def try_pairs(self, phase: str, a: FloatArray, b: FloatArray, heading: FloatArray | None = None,
+                  jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
+        t0 = time.perf_counter()
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+        free = self.floors.segment_free(a, b, 0) if len(a) else np.zeros(0, dtype=bool)
+        self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + len(a)
+        self.stats.setdefault(f"{phase}_robot_steps", 0)
+        length = np.where(free, np.linalg.norm(b - a, axis=1), np.inf)
+        return EdgeTest(np.where(free, self.config.trials, 0).astype(np.int64), length, 0, time.perf_counter() - t0)

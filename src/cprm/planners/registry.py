@@ -18,6 +18,10 @@ name               planner                                                needs
 ``ompl-prmstar``   OMPL's PRM* with cprm's checker                        ``ompl``
 ``prm-rl``         :class:`~cprm.planners.prm_rl.PRMRL`: edges kept when a     a policy,
                    navigation policy completes every noisy rollout        a grid floor
+``critical-prm-rl`` :class:`~cprm.planners.critical_prm_rl.CriticalPRMRL`:     a policy,
+                   critical nodes linked as far as the policy reaches     a floor model
+``critical-local-prm-rl``  the same, critical nodes within r_n only       a policy,
+                                                                          a floor model
 =================  =====================================================  ===========
 """
 
@@ -44,7 +48,7 @@ ROADMAP_METHODS = ("uniform", "hybrid", "critical", "critical-local", "critical-
                    "critical-oracle")
 OMPL_METHODS = ("ompl-prm", "ompl-prmstar")
 #: Planners whose local planner is a navigation policy (occupancy-grid floors).
-POLICY_METHODS = ("prm-rl",)
+POLICY_METHODS = ("prm-rl", "critical-prm-rl", "critical-local-prm-rl")
 METHODS = ROADMAP_METHODS + OMPL_METHODS + POLICY_METHODS
 #: Methods that need a criticality model.
 LEARNED = ("critical", "critical-local", "critical-paper", "critical-exact")
@@ -71,9 +75,10 @@ def config_class(name: str) -> type[PRMConfig]:
     if name == "hybrid":
         return HybridConfig
     if name in POLICY_METHODS:
+        from cprm.planners.critical_prm_rl import CriticalPRMRLConfig
         from cprm.planners.prm_rl import PRMRLConfig
 
-        return PRMRLConfig
+        return PRMRLConfig if name == "prm-rl" else CriticalPRMRLConfig
     if name.startswith("critical"):
         return CriticalConfig
     return PRMConfig
@@ -90,19 +95,28 @@ def make(
 
     Roadmap planners take a :class:`PRMConfig` (a plain one gets each planner's own
     defaults for its extra fields); the OMPL planners take an ``OMPLConfig`` (or a
-    ``PRMConfig``, whose seed they use). Learned planners need ``model``; ``prm-rl``
-    needs ``policy`` and plans for its disc robot on the checker's grid world.
+    ``PRMConfig``, whose seed they use). Learned planners need ``model``; the policy
+    planners need ``policy`` and plan for its disc robot on the checker's grid world.
     """
     check_method(name)
     if name in POLICY_METHODS:
+        from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig
         from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 
         if policy is None:
-            raise CprmInputError("policy missing: planner prm-rl needs a navigation policy (a shipped name or a .pt file)",
+            raise CprmInputError(f"policy missing: planner {name} needs a navigation policy (a shipped name or a .pt file)",
                                  field="policy")
         if config is not None and not isinstance(config, PRMConfig):
             raise CprmInputError(f"planner {name} takes a PRMConfig, got {type(config).__name__}")
-        return PRMRL(checker.world, policy, PRMRLConfig.from_config(config))  # type: ignore[arg-type]
+        if name == "prm-rl":
+            return PRMRL(checker.world, policy, PRMRLConfig.from_config(config))  # type: ignore[arg-type]
+        if model is None:
+            raise CprmInputError(f"model missing: planner {name} needs a floor-plan criticality model (such as "
+                                 "office-prmrl)", field="model")
+        ccfg = CriticalPRMRLConfig.from_config(config)
+        if name == "critical-local-prm-rl":
+            ccfg = dataclasses.replace(ccfg, critical_connection="radius")
+        return CriticalPRMRL(checker.world, policy, model, ccfg, name=name)  # type: ignore[arg-type]
     if name in OMPL_METHODS:
         from cprm.planners.ompl import OMPLConfig, OMPLPlanner
 
