@@ -54,13 +54,20 @@ def test_a_patch_is_the_floor_cells_around_the_state() -> None:
     assert busy.mean() > 0.5
 
 
-def test_metric_grid_resamples_other_resolutions_by_cell_centre() -> None:
-    world = floor(40, 30)
+def test_metric_grid_pools_whole_multiples_and_samples_centres_otherwise() -> None:
+    world = floor(41, 30)
+    world.blocked[7, 7] = True  # one 0.1 m object: a coarser grid must keep it
     np.testing.assert_array_equal(metric_grid(world, 0.1), world.blocked)
     coarse = metric_grid(world, 0.2)
-    assert coarse.shape == (20, 15)
-    centres = (np.stack(np.meshgrid(np.arange(20), np.arange(15), indexing="ij"), -1).reshape(-1, 2) + 0.5) * 0.2
-    np.testing.assert_array_equal(coarse.ravel(), world.points_collide(centres))
+    assert coarse.shape == (21, 15)
+    for i in range(21):
+        for j in range(15):
+            block = world.blocked[2 * i : 2 * i + 2, 2 * j : 2 * j + 2]
+            assert coarse[i, j] == (block.any() or block.shape != (2, 2))  # past the floor: occupied
+    odd = metric_grid(world, 0.15)
+    assert odd.shape == (28, 20)
+    centres = (np.stack(np.meshgrid(np.arange(28), np.arange(20), indexing="ij"), -1).reshape(-1, 2) + 0.5) * 0.15
+    np.testing.assert_array_equal(odd.ravel(), world.points_collide(centres))
 
 
 def test_floors_of_different_sizes_stack_without_changing_features() -> None:
@@ -86,7 +93,8 @@ def test_bad_cell_size_is_refused() -> None:
 
 def conv_layers(name: str):
     p = load_preset(name)
-    assert (p.features.cell_size, p.features.patch, p.planner.gamma, p.planner.lam) == (0.1, 100, 10.0, 15.0)
+    assert p.features.cell_size * p.features.patch == pytest.approx(10.0)  # a 10 m window
+    assert (p.planner.gamma, p.planner.lam) == (10.0, 15.0)
     net = build_network(p.network, p.features)
     convs = [(m.out_channels, m.kernel_size) for m in net.conv if isinstance(m, torch.nn.Conv2d)]
     return convs, [m.out_features for m in net.head if hasattr(m, "out_features")], net.head[0].in_features
@@ -95,8 +103,8 @@ def conv_layers(name: str):
 def test_office_presets_have_the_papers_network_and_a_compact_one() -> None:
     # 100 -> 93 -> pool 46 -> 39 -> 32: 32 x 32 x 32 features (and the offset), then 128, 128, 1
     assert conv_layers("office-prmrl") == ([(16, (8, 8)), (32, (8, 8)), (32, (8, 8))], [128, 128, 1], 32 ** 3 + 2)
-    # 100 -> 93 -> pool 23 -> 20 -> pool 10 -> 7 -> pool 3
-    compact = ([(8, (8, 8)), (16, (4, 4)), (32, (4, 4))], [128, 128, 1], 32 * 9 + 2)
+    # 50 -> 47 -> pool 23 -> 20 -> pool 10 -> 7
+    compact = ([(16, (4, 4)), (32, (4, 4)), (32, (4, 4))], [128, 128, 1], 32 * 49 + 2)
     assert conv_layers("office-prmrl-compact") == compact == conv_layers("office-prmrl-sl")
     assert load_preset("office-prmrl-sl").dataset.local_planner == "straight"
     assert load_preset("office-prmrl-compact").dataset == load_preset("office-prmrl").dataset

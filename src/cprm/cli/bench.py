@@ -122,11 +122,16 @@ def plot_bench(run_dir: str, out: str | None) -> None:
 @click.option("--full", is_flag=True, help="The paper-size benchmarks: 2D and 3D, default and hard, 50 problems each.")
 @click.option("--problems", type=int, default=None, help="Override the number of problems.")
 @click.option("--seed", type=int, default=0, show_default=True)
-def demo(out_dir: str, full: bool, problems: int | None, seed: int) -> None:
+@click.option("--family", type=click.Choice(["narrow", "office"]), default="narrow", show_default=True,
+              help="narrow: the 2D/3D narrow-passage worlds; office: Critical PRM-RL against uniform PRM-RL on a "
+                   "held-out floor plan with the shipped policy and models.")
+def demo(out_dir: str, full: bool, problems: int | None, seed: int, family: str) -> None:
     """The main job: Critical PRM against the baselines on held-out worlds, with the shipped models."""
     if problems is not None and problems < 1:
         raise CprmInputError(f"--problems must be >= 1, got {problems}")
     out = Path(out_dir)
+    if family == "office":
+        return _office_demo(out, full, problems, seed)
     t0 = time.perf_counter()
     if full:
         folders = [(name, out / name) for name in FULL]
@@ -142,3 +147,22 @@ def demo(out_dir: str, full: bool, problems: int | None, seed: int) -> None:
     click.echo(f"\ndemo took {wall:.0f} s")
     click.echo(f"\nreport: {report}")
     click.echo(f"files:  {out}/ (results.json, summary.json, runs.json, ompl.log, *.png)")
+
+
+def _office_demo(out: Path, full: bool, problems: int | None, seed: int) -> None:
+    """``cprm demo --family office``: 10 problems, two budgets, PRM-RL against Critical
+    PRM-RL (``--full``: the bench's 50 problems, four budgets and four methods)."""
+    from cprm.bench.floors import FloorBenchConfig, run_floor_bench
+    from cprm.labels.run import available_cpus
+
+    workers = min(2, available_cpus())
+    if full:
+        cfg = FloorBenchConfig(problems=problems or 50, seeds=(seed,), workers=workers)
+    else:
+        cfg = FloorBenchConfig(problems=problems or 10, ns=(100, 200), seeds=(seed,),
+                               methods=("prm-rl", "critical-prm-rl"), workers=workers)
+    t0 = time.perf_counter()
+    text = run_floor_bench(cfg, out / "office")
+    click.echo(text)
+    click.echo(f"demo took {time.perf_counter() - t0:.0f} s")
+    click.echo(f"files:  {out}/office.txt, office.json, office.png")

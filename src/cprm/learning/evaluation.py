@@ -32,6 +32,7 @@ from cprm.labels.store import LabelledWorld, iter_shards, world_from_shard
 from cprm.learning.model import CriticalityModel
 from cprm.worlds.base import World
 from cprm.worlds.box import BoxWorld
+from cprm.worlds.grid import GridWorld
 from cprm.worlds.walls import WallWorld
 
 
@@ -41,6 +42,12 @@ def obstacle_distance(world: World, states: NDArray[np.float64]) -> NDArray[np.f
     points = np.asarray(states, dtype=np.float64)[:, : world.dim]
     if isinstance(world, WallWorld):
         return np.maximum(world.signed_distance(points), 0.0)
+    if isinstance(world, GridWorld):  # floors: the distance between cell centres, to a cell's width
+        from scipy import ndimage
+
+        field = ndimage.distance_transform_edt(~world.blocked) * world.resolution
+        cell, inside = world.cell_index(points)
+        return np.where(inside, field[cell[:, 0], cell[:, 1]], 0.0)
     assert isinstance(world, BoxWorld)
     if world.n_boxes == 0:
         return np.full(len(points), np.inf)

@@ -92,14 +92,27 @@ def coarse_grid(world: World, cells: int) -> NDArray[np.bool_]:
 
 
 def metric_grid(world: World, cell_size: float) -> NDArray[np.bool_]:
-    """The world's occupancy at cells of ``cell_size`` from its lower corner, by the
-    cell-centre rule (a floor at that resolution, from that corner, is its own grid)."""
+    """The world's occupancy at cells of ``cell_size`` from its lower corner.
+
+    A floor whose resolution divides ``cell_size`` (from its own origin) is pooled: a
+    cell is occupied when any floor cell in it is, so a thin partition or a small object
+    survives the coarser grid. Otherwise each cell takes the occupancy of its centre.
+    """
     from cprm.worlds.grid import GridWorld
 
     b = world.bounds
-    if isinstance(world, GridWorld) and math.isclose(world.resolution, cell_size, rel_tol=1e-9) and np.allclose(
-            world.origin, b[:, 0]):
-        return np.asarray(world.blocked, dtype=bool)
+    if isinstance(world, GridWorld) and np.allclose(world.origin, b[:, 0]):
+        ratio = cell_size / world.resolution
+        m = int(round(ratio))
+        if m >= 1 and math.isclose(ratio, m, rel_tol=1e-9):
+            blocked = np.asarray(world.blocked, dtype=bool)
+            if m == 1:
+                return blocked
+            shape = [-(-n // m) for n in blocked.shape]
+            padded = np.ones([k * m for k in shape], dtype=bool)  # beyond the floor: occupied
+            padded[tuple(slice(0, n) for n in blocked.shape)] = blocked
+            blocks = padded.reshape([v for k in shape for v in (k, m)])
+            return np.asarray(blocks.any(axis=tuple(range(1, 2 * len(shape), 2))))
     shape = [max(1, int(math.ceil((b[k, 1] - b[k, 0]) / cell_size - 1e-9))) for k in range(world.dim)]
     axes = [b[k, 0] + cell_size * (np.arange(shape[k]) + 0.5) for k in range(world.dim)]
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, world.dim)

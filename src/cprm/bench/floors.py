@@ -1,0 +1,269 @@
+"""Critical PRM-RL against uniform PRM-RL on a held-out office floor (the paper's Sec. V-C).
+
+One floor never trained on (office seed 2000 by default, a test floor of the policy)
+and ``problems`` start/goal pairs in its largest region, at least ``min_distance``
+apart (farther than one policy edge). For every method and budget n, one roadmap per
+seed is built and answers every problem. Per (method, n): success rate over problems
+and seeds, mean computation time (build plus the mean query), mean path cost of
+successes, and the success of executing each returned path ``executions`` times with
+the noisy policy (waypoint to waypoint). Then the time each method needs to reach a
+success rate, interpolated on log time between budgets, and its ratio to uniform
+PRM-RL.
+
+Methods (the same policy, 20/20 rollout rule, early-stopping edge tests and start/goal
+linking within the policy's range for all):
+
+- ``prm-rl``: uniform nodes linked within r_n (the PRM* radius of n nodes over the
+  floor's free area, at most the policy's 5 m range);
+- ``critical-prm-rl``: λ·log n nodes drawn by the model (office-prmrl-compact) from Γ·n
+  candidates and linked as far as the policy reaches, the rest within r_n;
+- ``critical-prm-rl-sl``: the same with the SL model (office-prmrl-sl);
+- ``critical-local-prm-rl``: the model's nodes linked within r_n only.
+
+``benchmarks/bench_critical_prm_rl.py`` runs the full comparison, ``cprm demo --family
+office`` a small one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cprm.errors import CprmInputError
+
+METHODS = ("prm-rl", "critical-prm-rl", "critical-prm-rl-sl", "critical-local-prm-rl")
+#: The held-out floor's family parameters: the labelled floors' clutter, a little larger.
+PARAMS = {"size_min": 25.0, "size_max": 25.0, "clutter": 8.0}
+
+
+@dataclass
+class FloorBenchConfig:
+    """One comparison: the floor, the problems, the budgets and the methods."""
+
+    floor_seed: int = 2000
+    problems: int = 50
+    min_distance: float = 8.0
+    ns: tuple[int, ...] = (100, 200, 300, 400)
+    seeds: tuple[int, ...] = (0,)
+    methods: tuple[str, ...] = METHODS
+    policy: str = "office-ppo"
+    model: str = "office-prmrl-compact"
+    sl_model: str = "office-prmrl-sl"
+    executions: int = 5
+    workers: int = 1
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.methods) - set(METHODS))
+        if unknown:
+            raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
+        if self.problems < 1 or self.executions < 0 or self.workers < 1 or not self.ns or not self.seeds:
+            raise CprmInputError("problems and workers must be >= 1, executions >= 0, and ns and seeds non-empty")
+
+
+def floor(seed: int):
+    from cprm.worlds import generate_world
+
+    return generate_world("office", seed, PARAMS)
+
+
+def problems(seed: int, count: int, min_distance: float) -> np.ndarray:
+    """``count`` start/goal pairs ``[count, 2, 2]`` in the floor's largest region."""
+    from cprm.nav.floors import FloorSet
+
+    fs = FloorSet([floor(seed)], 0.3, 0.1)
+    labels, counts = np.unique(fs.free_region, return_counts=True)
+    cells = fs.free_xy[fs.free_region == labels[counts.argmax()]]
+    rng = np.random.default_rng(12345)
+    a = cells[rng.integers(len(cells), size=(100 * count, 2))]
+    far = np.flatnonzero(np.linalg.norm(a[:, 0] - a[:, 1], axis=1) >= min_distance)
+    if len(far) < count:
+        raise CprmInputError(f"office seed {seed}: too few start/goal pairs {min_distance:g} m apart in its largest "
+                             "region; lower min_distance", field="min_distance")
+    return a[far[:count]]
+
+
+def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, Any]:
+    """Build one roadmap and answer every problem with it."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    from cprm.learning.model import load_model
+    from cprm.nav.policy import load_policy
+    from cprm.nav.rollout import execute_path
+    from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig, floor_radius
+    from cprm.planners.prm_rl import PRMRL, PRMRLConfig
+
+    torch.set_num_threads(1)
+    world = floor(args["floor_seed"])
+    policy = load_policy(args["policy"])
+    pairs = problems(args["floor_seed"], args["problems"], args["min_distance"])
+    with threadpool_limits(1):
+        planner: PRMRL
+        if method == "prm-rl":
+            planner = PRMRL(world, policy, PRMRLConfig(n=n, seed=seed))
+            planner.config.radius = floor_radius(planner.floors, n, planner.config.max_edge_length)
+        else:
+            model = load_model(args["sl_model"] if method.endswith("-sl") else args["model"])
+            local = method == "critical-local-prm-rl"
+            config = CriticalPRMRLConfig(n=n, seed=seed, critical_connection="radius" if local else "global")
+            planner = CriticalPRMRL(world, policy, model, config)
+        planner.build()
+        assert planner.build_ is not None and planner.roadmap_ is not None
+        build_s = planner.build_.timings["build"]
+        rng = np.random.default_rng(seed)
+        rows = []
+        for s, g in pairs:
+            r = planner.plan(s, g)
+            executed = None
+            if r.success:
+                executed = execute_path(policy, planner.floors, 0, r.path, args["executions"], rng).success_rate
+            rows.append({"success": bool(r.success), "cost": float(r.cost) if r.success else None,
+                         "query_s": r.timings["query"], "executed": executed})
+    return {"method": method, "n": n, "seed": seed, "build_s": build_s, "link_radius": planner.build_.radius,
+            "critical": int(len(getattr(planner, "critical_", []))), "edges": planner.roadmap_.n_edges,
+            "candidates": planner.roadmap_.candidates, "predict_s": planner.build_.timings.get("predict", 0.0),
+            "problems": rows}
+
+
+def time_to(rate: float, points: list[tuple[float, float]]) -> float | None:
+    """Computation time at which a success curve (time, success) first reaches ``rate``,
+    interpolated linearly in log time between budgets."""
+    pts = sorted(points)
+    if not pts:
+        return None
+    if pts[0][1] >= rate:
+        return pts[0][0]
+    for (t0, s0), (t1, s1) in zip(pts, pts[1:]):
+        if s0 < rate <= s1:
+            f = (rate - s0) / (s1 - s0)
+            return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
+    return None
+
+
+def network_cost(models: list[str]) -> list[str]:
+    """Seconds per candidate of each model's network on one core (untrained weights: the
+    cost does not depend on them)."""
+    import torch
+
+    from cprm.learning.model import CriticalityModel
+    from cprm.learning.preset import load_preset
+
+    torch.set_num_threads(1)
+    world = floor(2000)
+    from cprm.nav.floors import FloorSet
+
+    xy, _ = FloorSet([world], 0.3, 0.1).sample_starts(np.random.default_rng(0), 0, 1000)
+    out = []
+    for name in models:
+        model = CriticalityModel.untrained(load_preset(name))
+        model.predict(world, xy[:50])
+        t: dict[str, float] = {}
+        model.predict(world, xy, timings=t)
+        out.append(f"{name}: {t['network'] / len(xy) * 1e3:.2f} ms a candidate (network), "
+                   f"{t['features'] / len(xy) * 1e6:.0f} µs (features), one core")
+    return out
+
+
+def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[str], dict[str, Any]]:
+    lines = ["| method | n | critical | r_n (m) | success | executed | mean time (s) | build (s) | predict (s) | "
+             "query (s) | mean cost (m) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    curves: dict[str, list[tuple[float, float]]] = {}
+    table = []
+    for method in methods:
+        for n in sorted({r["n"] for r in results if r["method"] == method}):
+            runs = [r for r in results if r["method"] == method and r["n"] == n]
+            probs = [p for r in runs for p in r["problems"]]
+            success = float(np.mean([p["success"] for p in probs]))
+            query = float(np.mean([p["query_s"] for p in probs]))
+            build = float(np.mean([r["build_s"] for r in runs]))
+            predict = float(np.mean([r["predict_s"] for r in runs]))
+            executed = [p["executed"] for p in probs if p["executed"] is not None]
+            costs = [p["cost"] for p in probs if p["success"]]
+            mean_t = build + query
+            curves.setdefault(method, []).append((mean_t, success))
+            row = {"method": method, "n": n, "critical": runs[0]["critical"], "radius": runs[0]["link_radius"],
+                   "success": success, "executed": float(np.mean(executed)) if executed else None,
+                   "time_s": mean_t, "build_s": build, "predict_s": predict, "query_s": query,
+                   "cost": float(np.mean(costs)) if costs else None}
+            table.append(row)
+            lines.append(f"| {method} | {n} | {row['critical']} | {row['radius']:.2f} | {success:.0%} | "
+                         f"{'-' if row['executed'] is None else format(row['executed'], '.0%')} | {mean_t:.1f} | "
+                         f"{build:.1f} | {predict:.1f} | {query:.2f} | "
+                         f"{'-' if row['cost'] is None else format(row['cost'], '.1f')} |")
+    lines += ["", "| method | " + " | ".join(f"time to {r:.0%}" for r in (0.5, 0.75, 0.9)) + " |",
+              "|---|---|---|---|"]
+    reach: dict[str, dict[str, float | None]] = {}
+    for method in methods:
+        reach[method] = {f"{r:.2f}": time_to(r, curves.get(method, [])) for r in (0.5, 0.75, 0.9)}
+        cells = []
+        for key, t in reach[method].items():
+            base = reach.get("prm-rl", {}).get(key)
+            if t is None:
+                cells.append("not reached")
+            elif method != "prm-rl" and base is not None:
+                cells.append(f"{t:.1f} s ({base / t:.1f}x sooner than prm-rl)")
+            else:
+                cells.append(f"{t:.1f} s")
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return lines, {"table": table, "time_to": reach}
+
+
+def plot(path: Path, table: list[dict[str, Any]], methods: list[str], title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    for m in methods:
+        rows = sorted((r for r in table if r["method"] == m), key=lambda r: r["time_s"])
+        t = [r["time_s"] for r in rows]
+        a.plot(t, [r["success"] for r in rows], "o-", label=m)
+        b.plot([r["time_s"] for r in rows if r["cost"] is not None], [r["cost"] for r in rows if r["cost"] is not None],
+               "o-", label=m)
+    for ax, label in ((a, "success rate"), (b, "mean path cost of successes (m)")):
+        ax.set_xscale("log")
+        ax.set_xlabel("computation time (s, build + query, one core)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    a.set_ylim(-0.02, 1.02)
+    a.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run_floor_bench(cfg: FloorBenchConfig, out: str | Path) -> str:
+    """Run the comparison, write ``out`` + ``.txt``/``.json``/``.png``; return the report text."""
+    spec = asdict(cfg)
+    tasks = [(m, n, s) for m in cfg.methods for n in cfg.ns for s in cfg.seeds]
+    t0 = time.perf_counter()
+    if cfg.workers == 1:
+        results = [run_one(m, n, s, spec) for m, n, s in tasks]
+    else:
+        import multiprocessing as mp
+
+        with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=mp.get_context("spawn")) as pool:
+            results = list(pool.map(run_one, *zip(*tasks), [spec] * len(tasks)))
+    wall = time.perf_counter() - t0
+    seeds = ",".join(map(str, cfg.seeds))
+    title = (f"office seed {cfg.floor_seed} ({PARAMS['size_min']:g} m, clutter {PARAMS['clutter']:g}), "
+             f"{cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
+    lines, summary = summarise(results, list(cfg.methods))
+    cost = network_cost(["office-prmrl", "office-prmrl-compact"])
+    text = "\n".join([f"Critical PRM-RL bench: {title}; models {cfg.model} / {cfg.sl_model}; "
+                      f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s)", "",
+                      *lines, "", *cost]) + "\n"
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.with_suffix(".txt").write_text(text)
+    path.with_suffix(".json").write_text(json.dumps({"config": spec, "runs": results, **summary}, indent=1) + "\n")
+    plot(path.with_suffix(".png"), summary["table"], list(cfg.methods), title)
+    return text

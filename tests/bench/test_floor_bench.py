@@ -1,0 +1,50 @@
+"""The floor-plan bench: its interpolation, its problems, and a tiny run end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cprm.bench.floors import FloorBenchConfig, problems, run_floor_bench, time_to
+from cprm.errors import CprmInputError
+from cprm.learning.model import CriticalityModel
+from cprm.learning.preset import Preset
+
+
+def test_time_to_interpolates_on_log_time():
+    assert time_to(0.5, [(10.0, 0.8), (1.0, 0.2)]) == pytest.approx(math.sqrt(10.0))
+    assert time_to(0.1, [(1.0, 0.2), (10.0, 0.8)]) == 1.0  # reached at the first budget
+    assert time_to(0.9, [(1.0, 0.2), (10.0, 0.8)]) is None  # never reached
+    assert time_to(0.5, [(1.0, 0.6), (2.0, 0.4), (4.0, 0.9)]) == 1.0
+
+
+def test_problems_are_far_apart_and_repeatable():
+    a = problems(2000, 20, 8.0)
+    assert a.shape == (20, 2, 2)
+    assert np.all(np.linalg.norm(a[:, 0] - a[:, 1], axis=1) >= 8.0)
+    np.testing.assert_array_equal(a, problems(2000, 20, 8.0))
+    with pytest.raises(CprmInputError, match="too few start/goal pairs"):
+        problems(2000, 5, 500.0)
+
+
+def test_bad_config_is_refused():
+    with pytest.raises(CprmInputError, match="unknown method 'rrt'"):
+        FloorBenchConfig(methods=("rrt",))
+
+
+def test_a_tiny_comparison_runs_end_to_end(tmp_path):
+    preset = Preset.from_dict({"name": "floor-tiny", "family": "office",
+                               "features": {"kind": "local", "dim": 2, "cell_size": 0.2, "patch": 10},
+                               "network": {"type": "mlp", "hidden": [8]}, "planner": {"lam": 2.0}})
+    model = str(CriticalityModel.untrained(preset).save(tmp_path / "tiny.pt"))
+    cfg = FloorBenchConfig(problems=2, ns=(40,), methods=("prm-rl", "critical-prm-rl"), model=model,
+                           executions=1, min_distance=3.0)
+    text = run_floor_bench(cfg, tmp_path / "bench")
+    data = json.loads((tmp_path / "bench.json").read_text())
+    assert {r["method"] for r in data["table"]} == {"prm-rl", "critical-prm-rl"}
+    crit = next(r for r in data["runs"] if r["method"] == "critical-prm-rl")
+    assert crit["critical"] == round(2.0 * math.log(40)) and len(crit["problems"]) == 2
+    assert "| critical-prm-rl | 40 |" in text and (tmp_path / "bench.png").stat().st_size > 0
