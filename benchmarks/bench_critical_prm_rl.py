@@ -4,6 +4,7 @@ office floor (the paper's Sec. V-C); see :mod:`cprm.bench.floors` for what is me
 Writes benchmarks/results/critical-prm-rl.{txt,json,png}.
 
 Run: .venv/bin/python benchmarks/bench_critical_prm_rl.py [--ns 100,200,300,400] [--workers 2]
+         [--uniform-ns 600,800,1200] [--resume]
 """
 
 from __future__ import annotations
@@ -26,12 +27,15 @@ def main() -> None:
     parser.add_argument("--sl-model", default="office-prmrl-sl")
     parser.add_argument("--executions", type=int, default=5)
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--uniform-ns", default="", help="Extra budgets for prm-rl only, e.g. 600,800,1200.")
+    parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
     parser.add_argument("--out", default="benchmarks/results/critical-prm-rl")
     a = parser.parse_args()
     cfg = FloorBenchConfig(a.floor_seed, a.problems, a.min_distance, tuple(int(n) for n in a.ns.split(",")),
                            tuple(int(s) for s in a.seeds.split(",")), tuple(a.methods.split(",")), a.policy, a.model,
-                           a.sl_model, a.executions, a.workers)
-    print(run_floor_bench(cfg, a.out))
+                           a.sl_model, a.executions, a.workers,
+                           tuple(int(n) for n in a.uniform_ns.split(",") if n))
+    print(run_floor_bench(cfg, a.out, resume=a.resume))
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@ Every candidate edge (endpoints within ``max_edge_length`` in one region) times 
 trials is rolled out as one batched simulation with one policy call a step. Reported per
 floor: nodes, candidate and kept directed edges, rollouts, robot-steps, build time and
 robot-steps per second (simulation plus batched policy inference, one core), and one
-query on the built roadmap with its path executed 20 times. The roadmap's strongly
+query on the built roadmap with its path executed 20 times. Then the same candidate
+pairs tested with and without the early-stopping rule (what it saves, and that it
+keeps as many edges). The roadmap's strongly
 connected components say how far its directed edges join it up: a query whose start
 and goal link into different ones fails.
 
@@ -23,7 +25,7 @@ from threadpoolctl import threadpool_limits
 from cprm.maps import load_map
 from cprm.nav.policy import load_policy
 from cprm.nav.rollout import execute_path
-from cprm.planners.prm_rl import PRMRL, PRMRLConfig
+from cprm.planners.prm_rl import PRMRL, PRMRLConfig, verify_edges
 from cprm.worlds import generate_world
 
 
@@ -73,6 +75,22 @@ def main() -> None:
             print(f"| {name} | {size} | {rm.n_nodes} | {rm.candidates:,} | {rm.n_edges:,} | {parts} ({largest}) | "
                   f"{planner.stats['build_rollouts']:,} | {steps:,} | {secs:.1f} | {steps / secs:,.0f} | "
                   f"{query} | {run} |")
+        # What the early-stopping edge test saves: the same candidates of the first floor,
+        # every trial run to its end against one screening trial then stop-at-first-failure.
+        name, world = next(iter(floors.items()))
+        planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0))
+        nodes, _ = planner.floors.sample_starts(np.random.default_rng(0), 0, min(args.n, 150))
+        i, j = np.nonzero((np.linalg.norm(nodes[:, None] - nodes[None], axis=-1) <= 5.0) & ~np.eye(len(nodes), dtype=bool))
+        region = planner.floors.region(nodes, 0)
+        same = region[i] == region[j]
+        i, j = i[same], j[same]
+        print(f"\nEdge tests on {name}, {len(nodes)} nodes, {len(i):,} candidate pairs x 20 trials:")
+        print("| test | kept | rollouts started | robot-steps | seconds |")
+        print("|---|---:|---:|---:|---:|")
+        for label, early in (("every trial to its end", False), ("screen 1, then stop at the first failure", True)):
+            t = verify_edges(policy, planner.floors, 0, nodes[i], nodes[j], 20, np.random.default_rng(3), policy.config,
+                             stop_early=early)
+            print(f"| {label} | {int(t.kept(20).sum()):,} | {t.rollouts:,} | {t.robot_steps:,} | {t.seconds:.1f} |")
 
 
 if __name__ == "__main__":

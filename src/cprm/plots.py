@@ -52,8 +52,9 @@ def draw_world(ax: Any, world: World, plane: tuple[int, int] = XY) -> None:
         ax.add_collection(PolyCollection(list(world.corners()), facecolors="0.35", edgecolors="none"))
     elif isinstance(world, GridWorld):
         blocked = world.blocked if world.dim == 2 else world.blocked.mean(axis=3 - i - j)
-        ax.imshow(blocked.T.astype(float), origin="lower", extent=(x0, x1, y0, y1), cmap="Greys", vmin=0, vmax=1.4,
-                  interpolation="nearest")
+        # free cells stay transparent, so whatever is drawn under the walls shows
+        ax.imshow(np.ma.masked_equal(blocked.T.astype(float), 0.0), origin="lower", extent=(x0, x1, y0, y1),
+                  cmap="Greys", vmin=0, vmax=1.4, interpolation="nearest")
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")

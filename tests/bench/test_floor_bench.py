@@ -48,3 +48,17 @@ def test_a_tiny_comparison_runs_end_to_end(tmp_path):
     crit = next(r for r in data["runs"] if r["method"] == "critical-prm-rl")
     assert crit["critical"] == round(2.0 * math.log(40)) and len(crit["problems"]) == 2
     assert "| critical-prm-rl | 40 |" in text and (tmp_path / "bench.png").stat().st_size > 0
+
+
+def test_resume_reuses_matching_runs_and_adds_uniform_budgets(tmp_path):
+    cfg = FloorBenchConfig(problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0)
+    run_floor_bench(cfg, tmp_path / "b")
+    first = json.loads((tmp_path / "b.json").read_text())["runs"][0]
+    more = FloorBenchConfig(problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0, uniform_ns=(40,))
+    text = run_floor_bench(more, tmp_path / "b", resume=True)
+    runs = json.loads((tmp_path / "b.json").read_text())["runs"]
+    assert [r["n"] for r in runs] == [30, 40] and runs[0] == first
+    assert "1 runs reused from the previous report" in text
+    # another floor's report is not reused
+    other = FloorBenchConfig(floor_seed=2001, problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0)
+    assert "reused" not in run_floor_bench(other, tmp_path / "b", resume=True)

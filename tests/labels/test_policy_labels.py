@@ -47,7 +47,9 @@ def test_smoothing_only_removes_credit_and_the_door_keeps_it():
     assert np.all(smooth.scores <= plain.scores + 1e-9) and smooth.scores.sum() < plain.scores.sum()
     to_door = np.linalg.norm(p.roadmap_.nodes - [5.0, 2.0], axis=1)
     assert to_door[np.argmax(smooth.scores)] < 1.0
-    assert smooth.motions_checked > 0 and p.stats["label_rollouts"] == 2 * smooth.motions_checked
+    # each tested shortcut gets one screening trial, and its second only if that arrived
+    assert smooth.motions_checked > 0
+    assert smooth.motions_checked <= p.stats["label_rollouts"] < 2 * smooth.motions_checked
 
 
 def test_fewer_valid_shortcuts_never_lower_a_score(monkeypatch):

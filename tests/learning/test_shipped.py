@@ -91,3 +91,25 @@ def test_shipped_rod_models_rank_held_out_rod_poses(name: str, rod_worlds: list)
     assert ours.precision_at_k > rand.precision_at_k
     untrained = evaluate(CriticalityModel.untrained(model.preset, seed=3), rod_worlds)[0]
     assert untrained.auc < ours.auc - 0.08
+
+
+@pytest.mark.parametrize(("name", "planner", "n"), [("office-prmrl-compact", "policy", 60),
+                                                     ("office-prmrl-sl", "straight", 200)])
+def test_shipped_floor_models_rank_held_out_floor_states(name: str, planner: str, n: int, tmp_path: Path) -> None:
+    """Floor models on freshly labelled floors of their training distribution (seed 7;
+    the policy-labelled one at 60 nodes, a quarter of training's 200, to keep the test's
+    rollouts short). Most roadmap nodes carry some betweenness (77% on the policy
+    labels), so AUC and Spearman ρ are the sharp tests: on their 4-floor held-out sets
+    of `cprm train-default` the models score AUC 0.87 (compact) and 0.81 (SL), ρ 0.65
+    and 0.59, against about 0.5 and 0 for a random ranking."""
+    model = load_model(name)
+    assert model.spec.cell_size == 0.2 and model.preset.dataset.local_planner == planner
+    d = model.preset.dataset
+    job = LabelJob(family=d.family, params=d.params, worlds=2, n=n, seed=7, shard_size=1, local_planner=planner)
+    run_label_job(job, tmp_path / "data", workers=1, progress=False)
+    worlds = held_out_worlds(tmp_path / "data")
+    ours, nearest, rand = evaluate(model, worlds)
+    assert ours.auc > max(rand.auc, nearest.auc) + 0.1
+    assert ours.spearman > max(rand.spearman, nearest.spearman) + 0.2
+    untrained = evaluate(CriticalityModel.untrained(model.preset, seed=3), worlds)[0]
+    assert untrained.auc < ours.auc - 0.08

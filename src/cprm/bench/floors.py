@@ -58,6 +58,9 @@ class FloorBenchConfig:
     sl_model: str = "office-prmrl-sl"
     executions: int = 5
     workers: int = 1
+    #: Budgets run for ``prm-rl`` only, beyond ``ns`` (uniform needs more nodes to reach
+    #: the success rates Critical PRM-RL reaches).
+    uniform_ns: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.methods) - set(METHODS))
@@ -240,28 +243,50 @@ def plot(path: Path, table: list[dict[str, Any]], methods: list[str], title: str
     plt.close(fig)
 
 
-def run_floor_bench(cfg: FloorBenchConfig, out: str | Path) -> str:
-    """Run the comparison, write ``out`` + ``.txt``/``.json``/``.png``; return the report text."""
+#: Config fields that change what one (method, n, seed) run measures.
+RUN_FIELDS = ("floor_seed", "problems", "min_distance", "policy", "model", "sl_model", "executions")
+
+
+def _reusable(path: Path, spec: dict[str, Any]) -> dict[tuple[str, int, int], dict[str, Any]]:
+    """Runs of an earlier report at ``path`` made with the same floor, problems and models."""
+    if not path.exists():
+        return {}
+    old = json.loads(path.read_text())
+    if any(old.get("config", {}).get(k) != spec[k] for k in RUN_FIELDS):
+        return {}
+    return {(r["method"], r["n"], r["seed"]): r for r in old.get("runs", [])}
+
+
+def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False) -> str:
+    """Run the comparison, write ``out`` + ``.txt``/``.json``/``.png``; return the report text.
+    ``resume`` reuses the runs of an earlier report there made with the same floor,
+    problems and models, and runs only the missing (method, n, seed)."""
     spec = asdict(cfg)
-    tasks = [(m, n, s) for m in cfg.methods for n in cfg.ns for s in cfg.seeds]
+    path = Path(out)
+    budgets = {m: sorted(set(cfg.ns) | (set(cfg.uniform_ns) if m == "prm-rl" else set())) for m in cfg.methods}
+    tasks = [(m, n, s) for m in cfg.methods for n in budgets[m] for s in cfg.seeds]
+    done = _reusable(path.with_suffix(".json"), spec) if resume else {}
+    todo = [t for t in tasks if t not in done]
     t0 = time.perf_counter()
-    if cfg.workers == 1:
-        results = [run_one(m, n, s, spec) for m, n, s in tasks]
+    if cfg.workers == 1 or len(todo) <= 1:
+        fresh = [run_one(m, n, s, spec) for m, n, s in todo]
     else:
         import multiprocessing as mp
 
         with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=mp.get_context("spawn")) as pool:
-            results = list(pool.map(run_one, *zip(*tasks), [spec] * len(tasks)))
+            fresh = list(pool.map(run_one, *zip(*todo), [spec] * len(todo)))
     wall = time.perf_counter() - t0
+    done.update({(r["method"], r["n"], r["seed"]): r for r in fresh})
+    results = [done[t] for t in tasks]
     seeds = ",".join(map(str, cfg.seeds))
     title = (f"office seed {cfg.floor_seed} ({PARAMS['size_min']:g} m, clutter {PARAMS['clutter']:g}), "
              f"{cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
     lines, summary = summarise(results, list(cfg.methods))
     cost = network_cost(["office-prmrl", "office-prmrl-compact"])
+    reused = f", {len(tasks) - len(todo)} runs reused from the previous report" if len(todo) < len(tasks) else ""
     text = "\n".join([f"Critical PRM-RL bench: {title}; models {cfg.model} / {cfg.sl_model}; "
-                      f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s)", "",
+                      f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s){reused}", "",
                       *lines, "", *cost]) + "\n"
-    path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.with_suffix(".txt").write_text(text)
     path.with_suffix(".json").write_text(json.dumps({"config": spec, "runs": results, **summary}, indent=1) + "\n")

@@ -111,6 +111,8 @@ class EdgeTest:
     mean_length: FloatArray
     robot_steps: int
     seconds: float
+    #: Rollouts started (fewer than pairs × trials when failing pairs stop early).
+    rollouts: int = 0
 
     def kept(self, trials: int) -> NDArray[np.bool_]:
         return self.successes == trials
@@ -129,8 +131,8 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
     pairs are not driven to the end: first ``screen`` trials of every pair run in one
     batch, then the other trials of the pairs that passed, each pair's trials stopping
     at its first failure. Most candidates behind a wall fail every trial, and then cost
-    ``screen`` rollouts instead of ``trials`` (the office bench: about 2x fewer
-    robot-steps). ``successes`` is then exact only for the pairs that never failed;
+    ``screen`` rollouts instead of ``trials`` (``benchmarks/bench_prm_rl.py`` prints
+    the saving). ``successes`` is then exact only for the pairs that never failed;
     ``stop_early=False`` runs all trials of all pairs to their end.
     """
     t0 = time.perf_counter()
@@ -139,6 +141,7 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
     m = len(a)
     head = None if heading is None else np.asarray(heading, dtype=np.float64)
     jit = np.broadcast_to(np.asarray(jitter, dtype=bool), (m,))
+    started = m * trials
     if not stop_early or not 1 <= screen < trials:
         ok, length, steps = _trials(policy, floors, floor, a, b, trials, rng, config, head, jit, stop_early)
     else:
@@ -150,8 +153,9 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
         ok[live] += ok2
         length[live] += len2
         steps += steps2
+        started = m * screen + len(live) * (trials - screen)
     mean = np.where(ok > 0, length / np.maximum(ok, 1), np.inf)
-    return EdgeTest(ok, mean, steps, time.perf_counter() - t0)
+    return EdgeTest(ok, mean, steps, time.perf_counter() - t0, started)
 
 
 def _trials(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: FloatArray, trials: int,
@@ -315,7 +319,7 @@ class PRMRL(FloorPRM):
         """The edge rule on pairs ``a[k] -> b[k]`` (:func:`verify_edges` with this planner's
         policy, trials, noise and generator), counted in ``stats`` under ``phase``."""
         t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter)
-        self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + len(a) * self.config.trials
+        self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + t.rollouts
         self.stats[f"{phase}_robot_steps"] = self.stats.get(f"{phase}_robot_steps", 0) + t.robot_steps
         return t
 
@@ -338,4 +342,5 @@ class StraightLinePRM(FloorPRM):
         self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + len(a)
         self.stats.setdefault(f"{phase}_robot_steps", 0)
         length = np.where(free, np.linalg.norm(b - a, axis=1), np.inf)
-        return EdgeTest(np.where(free, self.config.trials, 0).astype(np.int64), length, 0, time.perf_counter() - t0)
+        return EdgeTest(np.where(free, self.config.trials, 0).astype(np.int64), length, 0, time.perf_counter() - t0,
+                        len(a))

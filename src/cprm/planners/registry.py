@@ -3,26 +3,30 @@
 ``make(name, checker, config, model)`` builds any of them; the CLI, the benchmark and
 Python callers all go through it, so a name means the same planner everywhere.
 
-=================  =====================================================  ===========
-name               planner                                                needs
-=================  =====================================================  ===========
-``uniform``        :class:`UniformPRM` (PRM* r_n or k-nearest)
-``hybrid``         :class:`HybridPRM` (Exp3 over uniform, Gaussian, RBB)
-``critical``       :class:`CriticalPRM`, critical states linked globally  a model
-``critical-local`` :class:`CriticalPRM`, critical states within r_n only  a model
-``critical-paper`` :class:`CriticalPRM` drawing from Γ·n uniform          a model
-                   candidates (the paper's rule, whatever the model's)
-``critical-exact`` :class:`CriticalPRM` with an exact-input model         exact model
-``critical-oracle`` :class:`OraclePRM`: critical states placed by hand      passages
-``ompl-prm``       OMPL's PRM with cprm's checker                         ``ompl``
-``ompl-prmstar``   OMPL's PRM* with cprm's checker                        ``ompl``
-``prm-rl``         :class:`~cprm.planners.prm_rl.PRMRL`: edges kept when a     a policy,
-                   navigation policy completes every noisy rollout        a grid floor
-``critical-prm-rl`` :class:`~cprm.planners.critical_prm_rl.CriticalPRMRL`:     a policy,
-                   critical nodes linked as far as the policy reaches     a floor model
-``critical-local-prm-rl``  the same, critical nodes within r_n only       a policy,
-                                                                          a floor model
-=================  =====================================================  ===========
+==========================  ==================================================  ==============
+name                        planner                                             needs
+==========================  ==================================================  ==============
+``uniform``                 :class:`UniformPRM` (PRM* r_n or k-nearest)
+``hybrid``                  :class:`HybridPRM` (Exp3 over uniform, Gaussian,
+                            RBB)
+``critical``                :class:`CriticalPRM`, critical states linked        a model
+                            globally
+``critical-local``          :class:`CriticalPRM`, critical states within r_n    a model
+``critical-paper``          :class:`CriticalPRM` drawing from Γ·n uniform       a model
+                            candidates (the paper's rule, whatever the model's)
+``critical-exact``          :class:`CriticalPRM` with an exact-input model      exact model
+``critical-oracle``         :class:`OraclePRM`: critical states placed by hand  passages
+``ompl-prm``                OMPL's PRM with cprm's checker                      ``ompl``
+``ompl-prmstar``            OMPL's PRM* with cprm's checker                     ``ompl``
+``prm-rl``                  :class:`~cprm.planners.prm_rl.PRMRL`: edges kept    a policy,
+                            when a navigation policy completes every noisy      a grid floor
+                            rollout
+``critical-prm-rl``         :class:`~cprm.planners.critical_prm_rl.             a policy and a
+                            CriticalPRMRL`: critical nodes linked as far as     floor model
+                            the policy reaches
+``critical-local-prm-rl``   the same, critical nodes within r_n only            a policy and a
+                                                                                floor model
+==========================  ==================================================  ==============
 """
 
 from __future__ import annotations
