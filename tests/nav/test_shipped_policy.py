@@ -9,8 +9,9 @@ import pytest
 from cprm.maps import load_map
 from cprm.nav.evaluation import evaluate_policy
 from cprm.nav.floors import FloorSet
-from cprm.nav.policy import load_policy, shipped_policies
+from cprm.nav.policy import load_policy
 from cprm.planners.prm_rl import PRMRL, PRMRLConfig, verify_edges
+from cprm.policies import shipped_policies
 from cprm.worlds import generate_world
 
 

@@ -183,17 +183,10 @@ def load_job_world(job: LabelJob, index: int) -> GeneratedWorld:
 def policy_digest(policy: str) -> str:
     """SHA-256 of a policy file (shipped name or path), so a dataset records which one made it."""
     import hashlib
-    from importlib import resources
 
-    path = Path(policy)
-    if path.suffix != ".pt" and not path.exists():
-        entry = resources.files("cprm.policies") / f"{policy}.pt"
-        if not entry.is_file():
-            from cprm.nav.policy import load_policy
+    from cprm.policies import read_policy_file
 
-            load_policy(policy)  # raises the one-line "unknown policy" error
-        return hashlib.sha256(entry.read_bytes()).hexdigest()
-    return file_digest(path)
+    return hashlib.sha256(read_policy_file(policy)[1]).hexdigest()
 
 
 @functools.lru_cache(maxsize=4)

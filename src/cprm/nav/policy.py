@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +23,7 @@ from torch import nn
 
 from cprm.errors import CprmInputError
 from cprm.nav.config import NavConfig
+from cprm.policies import read_policy_file
 
 POLICY_FORMAT = "cprm-nav-policy"
 POLICY_VERSION = 1
@@ -113,24 +113,9 @@ class NavPolicy:
         return path
 
 
-def shipped_policies() -> list[str]:
-    """Names of the policies shipped with cprm."""
-    return sorted(p.name[:-3] for p in resources.files("cprm.policies").iterdir() if p.name.endswith(".pt"))
-
-
 def load_policy(name_or_path: str | Path) -> NavPolicy:
     """A shipped policy by name, or a policy file; weights load without pickle."""
-    path = Path(name_or_path)
-    if path.suffix == ".pt" or path.exists():
-        if not path.is_file():
-            raise CprmInputError(f"{path}: policy file not found")
-        source, blob, name = str(path), path.read_bytes(), path.stem
-    else:
-        entry = resources.files("cprm.policies") / f"{name_or_path}.pt"
-        if not entry.is_file():
-            raise CprmInputError(f"unknown policy {str(name_or_path)!r}; shipped policies: "
-                                 f"{', '.join(shipped_policies()) or 'none'}")
-        source, blob, name = f"shipped policy {name_or_path}", entry.read_bytes(), str(name_or_path)
+    source, blob, name = read_policy_file(name_or_path)
     if not blob.startswith(b"PK\x03\x04"):
         raise CprmInputError(f"{source}: not a cprm policy (not a PyTorch checkpoint file)")
     try:
