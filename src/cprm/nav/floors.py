@@ -109,6 +109,10 @@ class FloorSet:
         """``True`` where the disc centred at ``xy`` overlaps a blocked cell."""
         return self.clearance(xy, floor) < self.robot_radius
 
+    def free_area(self, floor: int = 0) -> float:
+        """Area (m²) of the cells of ``floor`` where the robot's centre fits."""
+        return float(self.free_count[floor]) * float(self.res[floor]) ** 2
+
     def segment_free(self, a: FloatArray, b: FloatArray, floor: ArrayLikeInt, step: float | None = None) -> NDArray[np.bool_]:
         """Whether the disc swept straight from each ``a[k]`` to ``b[k]`` stays off blocked
         cells, tested every ``step`` metres (default: a quarter of the finest cell)."""

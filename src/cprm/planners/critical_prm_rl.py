@@ -34,7 +34,7 @@ from cprm.nav.floors import FloorSet
 from cprm.nav.policy import NavPolicy
 from cprm.planners.base import BuildInfo
 from cprm.planners.critical import CRITICAL_CONNECTIONS, critical_count
-from cprm.planners.prm_rl import PRMRL, FloorPRM, PolicyRoadmap, PRMRLConfig
+from cprm.planners.prm_rl import PRMRL, FloorPRM, PRMRLConfig
 from cprm.planners.selection import draw_proportional
 from cprm.roadmap import prm_star_radius
 from cprm.worlds.grid import GridWorld
@@ -74,8 +74,7 @@ class CriticalPRMRLConfig(PRMRLConfig):
 def floor_radius(floors: FloorSet, n: int, max_edge_length: float, gamma_multiplier: float = 1.1) -> float:
     """r_n for ``n`` uniform nodes on floor 0: the PRM* radius over the area where the
     robot's centre fits (its free cells), capped at the policy's range."""
-    area = float(floors.free_count[0]) * float(floors.res[0]) ** 2
-    return min(prm_star_radius(max(n, 2), 2, area, gamma_multiplier), max_edge_length)
+    return min(prm_star_radius(max(n, 2), 2, floors.free_area(0), gamma_multiplier), max_edge_length)
 
 
 class CriticalPRMRL(PRMRL):
@@ -103,6 +102,8 @@ class CriticalPRMRL(PRMRL):
 
     @property
     def link_radius(self) -> float:
+        """The ordinary nodes' r_n: the config's ``radius``, else the PRM* radius of the
+        n − k uniform nodes (at most the policy's range)."""
         cfg: CriticalPRMRLConfig = self.config  # type: ignore[assignment]
         if cfg.radius is not None:
             return cfg.radius
@@ -132,16 +133,11 @@ class CriticalPRMRL(PRMRL):
             j = np.concatenate([j[ordinary], cj, ci])
             key = np.unique(i.astype(np.int64) * n + j)
             i, j = (key // n).astype(np.intp), (key % n).astype(np.intp)
-        off = i != j
-        i, j = i[off], j[off]
-        test = self.try_pairs("build", nodes[i], nodes[j])
-        keep = test.kept(cfg.trials)
+        self._connect(nodes, i, j)
         t4 = time.perf_counter()
-        self.roadmap_ = PolicyRoadmap(nodes, i[keep], j[keep], test.mean_length[keep], len(i))
         self.critical_ = np.arange(k, dtype=np.intp)
         self.critical_scores_ = scores[chosen]
-        free = float(self.floors.free_count[0]) * self.world.resolution ** 2
         timings = {"prepare": 0.0, "sample": (t1 - t0) + (t3 - t2), "predict": t2 - t1, **model_t,
                    "connect": t4 - t3, "build": t4 - t0}
-        self.build_ = BuildInfo(radius, None, free, cfg.gamma_multiplier, timings)
+        self.build_ = BuildInfo(radius, None, self.floors.free_area(0), cfg.gamma_multiplier, timings)
         return self

@@ -222,23 +222,31 @@ class FloorPRM:
         keep = (ra[i] == rb[j]) & (ra[i] >= 0)
         return i[keep], j[keep]
 
+    @property
+    def link_radius(self) -> float:
+        """How far apart two roadmap nodes may be to form a candidate pair."""
+        return self.config.link_radius
+
     def build(self) -> FloorPRM:
         """Sample the nodes and keep the candidate edges every rollout completes."""
         t0 = time.perf_counter()
         nodes, _ = self.floors.sample_starts(self.rng, 0, self.config.n)
         t1 = time.perf_counter()
-        i, j = self._candidates(nodes, nodes, radius=self.config.link_radius)
+        self._connect(nodes, *self._candidates(nodes, nodes, radius=self.link_radius))
+        t2 = time.perf_counter()
+        # PRM-RL has no PRM* radius: the link radius is the config's, gamma unused (0).
+        self.build_ = BuildInfo(self.link_radius, None, self.floors.free_area(0), 0.0,
+                                {"prepare": 0.0, "sample": t1 - t0, "connect": t2 - t1, "build": t2 - t0})
+        return self
+
+    def _connect(self, nodes: FloatArray, i: NDArray[np.intp], j: NDArray[np.intp]) -> None:
+        """The roadmap on ``nodes``: the candidate pairs ``i[k] -> j[k]`` (self-pairs
+        dropped) that pass the edge rule."""
         off = i != j
         i, j = i[off], j[off]
         test = self.try_pairs("build", nodes[i], nodes[j])
         keep = test.kept(self.config.trials)
-        t2 = time.perf_counter()
         self.roadmap_ = PolicyRoadmap(nodes, i[keep], j[keep], test.mean_length[keep], len(i))
-        free = float(self.floors.free_count[0]) * self.world.resolution ** 2
-        # PRM-RL has no PRM* radius: the link radius is the config's, gamma unused (0).
-        self.build_ = BuildInfo(self.config.link_radius, None, free, 0.0,
-                                {"prepare": 0.0, "sample": t1 - t0, "connect": t2 - t1, "build": t2 - t0})
-        return self
 
     def check_endpoint(self, state: ArrayLike, what: str) -> FloatArray:
         s = np.asarray(state, dtype=np.float64).ravel()
