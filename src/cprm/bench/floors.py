@@ -98,6 +98,7 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
     from threadpoolctl import threadpool_limits
 
     from cprm.learning.model import load_model
+    from cprm.nav.floors import FloorSet
     from cprm.nav.policy import load_policy
     from cprm.nav.rollout import execute_path
     from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig, floor_radius
@@ -108,15 +109,16 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
     policy = load_policy(args["policy"])
     pairs = problems(args["floor_seed"], args["problems"], args["min_distance"])
     with threadpool_limits(1):
+        floors = FloorSet([world], policy.config.robot.radius, PRMRLConfig.node_margin)
         planner: PRMRL
         if method == "prm-rl":
-            planner = PRMRL(world, policy, PRMRLConfig(n=n, seed=seed))
-            planner.config.radius = floor_radius(planner.floors, n, planner.config.max_edge_length)
+            radius = floor_radius(floors, n, PRMRLConfig.max_edge_length)
+            planner = PRMRL(world, policy, PRMRLConfig(n=n, seed=seed, radius=radius), floors)
         else:
             model = load_model(args["sl_model"] if method.endswith("-sl") else args["model"])
             local = method == "critical-local-prm-rl"
             config = CriticalPRMRLConfig(n=n, seed=seed, critical_connection="radius" if local else "global")
-            planner = CriticalPRMRL(world, policy, model, config)
+            planner = CriticalPRMRL(world, policy, model, config, floors)
         planner.build()
         assert planner.build_ is not None and planner.roadmap_ is not None
         build_s = planner.build_.timings["build"]
@@ -157,11 +159,10 @@ def network_cost(models: list[str]) -> list[str]:
 
     from cprm.learning.model import CriticalityModel
     from cprm.learning.preset import load_preset
+    from cprm.nav.floors import FloorSet
 
     torch.set_num_threads(1)
     world = floor(2000)
-    from cprm.nav.floors import FloorSet
-
     xy, _ = FloorSet([world], 0.3, 0.1).sample_starts(np.random.default_rng(0), 0, 1000)
     out = []
     for name in models:

@@ -65,9 +65,10 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
     steps = np.zeros(n, dtype=np.int64)
     length = np.zeros(n)
     traces: list[FloatArray] | None = [] if record else None
-    groups = None if group is None else np.broadcast_to(np.asarray(group, dtype=np.int64), (n,))
-    failed = None if groups is None else np.zeros(int(groups.max(initial=-1)) + 1, dtype=bool)
-    aborted = None if groups is None else np.zeros(n, dtype=bool)
+    grouped = group is not None
+    groups = np.broadcast_to(np.asarray(group if grouped else 0, dtype=np.int64), (n,))
+    failed = np.zeros(int(groups.max(initial=-1)) + 1, dtype=bool)  # per group id
+    aborted = np.zeros(n, dtype=bool)
     for lo in range(0, n, batch):
         sl = slice(lo, min(n, lo + batch))
         m = sl.stop - sl.start
@@ -77,7 +78,7 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
             sim.step_limit[:] = np.broadcast_to(np.asarray(max_steps, dtype=np.int64), (n,))[sl]
         active = np.arange(m)
         obs = sim.observe()
-        if groups is not None and failed is not None and aborted is not None:  # groups that failed in an earlier batch
+        if grouped:  # groups that failed in an earlier batch
             skip = failed[groups[lo + active]]
             aborted[lo + active[skip]] = True
             active, obs = active[~skip], obs[~skip]
@@ -93,7 +94,7 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
             reached[lo + fin] = r.reached[done]
             collided[lo + fin] = r.collided[done]
             steps[lo + fin] = sim.steps[fin]
-            if groups is not None and failed is not None and aborted is not None:
+            if grouped:
                 failed[groups[lo + fin[~r.reached[done]]]] = True
                 stop = failed[groups[lo + active]] & ~done
                 aborted[lo + active[stop]] = True
@@ -104,7 +105,7 @@ def rollout(policy: NavPolicy, floors: FloorSet, floor: NDArray[np.int64] | int,
         if traces is not None:
             stack = np.stack(frames, axis=1)  # [robot, frame, 3]
             traces.extend(stack[k, : steps[lo + k] + 1] for k in range(m))
-    return RolloutResult(reached, collided, steps, length, traces, aborted)
+    return RolloutResult(reached, collided, steps, length, traces, aborted if grouped else None)
 
 
 @dataclass
