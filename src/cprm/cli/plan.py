@@ -211,7 +211,7 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
 
         config = CriticalPRMRLConfig(seed=seed, lam=lam, gamma=gamma, **extra)
         if model is None:
-            raise CprmInputError(f"planner {planner} needs --model (a floor-plan model such as office-prmrl)")
+            raise CprmInputError(f"planner {planner} needs --model (a floor-plan model such as office-prmrl-compact)")
         loaded = load_model(model)
     world = load_floor(world_path, f"planner {planner}")
     s, g, where = endpoints(world, start, goal, world_path)

@@ -86,9 +86,14 @@ def coarse_grid(world: World, cells: int) -> NDArray[np.bool_]:
     if isinstance(world, (BoxWorld, WallWorld)):
         return world.occupancy(cells)
     b = world.bounds
-    axes = [b[k, 0] + (b[k, 1] - b[k, 0]) * (np.arange(cells) + 0.5) / cells for k in range(world.dim)]
+    return _centre_occupancy(world, [b[k, 0] + (b[k, 1] - b[k, 0]) * (np.arange(cells) + 0.5) / cells
+                                     for k in range(world.dim)])
+
+
+def _centre_occupancy(world: World, axes: list[NDArray[np.float64]]) -> NDArray[np.bool_]:
+    """Whether each point of the grid of cell centres ``axes`` (one array per axis) collides."""
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, world.dim)
-    return world.points_collide(centres).reshape((cells,) * world.dim)
+    return world.points_collide(centres).reshape([len(a) for a in axes])
 
 
 def metric_grid(world: World, cell_size: float) -> NDArray[np.bool_]:
@@ -114,9 +119,7 @@ def metric_grid(world: World, cell_size: float) -> NDArray[np.bool_]:
             blocks = padded.reshape([v for k in shape for v in (k, m)])
             return np.asarray(blocks.any(axis=tuple(range(1, 2 * len(shape), 2))))
     shape = [max(1, int(math.ceil((b[k, 1] - b[k, 0]) / cell_size - 1e-9))) for k in range(world.dim)]
-    axes = [b[k, 0] + cell_size * (np.arange(shape[k]) + 0.5) for k in range(world.dim)]
-    centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, world.dim)
-    return world.points_collide(centres).reshape(shape)
+    return _centre_occupancy(world, [b[k, 0] + cell_size * (np.arange(shape[k]) + 0.5) for k in range(world.dim)])
 
 
 def metric_inputs(spec: FeatureSpec, worlds: list[World]) -> WorldInputs:

@@ -89,7 +89,7 @@ class CriticalPRMRL(PRMRL):
         spec = model.spec
         if spec.kind != "local" or spec.cell_size is None or spec.dim != 2 or spec.orientation != "none":
             raise CprmInputError(f"model {model.name} does not describe floor plans (it needs metric local features "
-                                 "of positions, such as preset office-prmrl)", field="model")
+                                 "of positions, such as office-prmrl-compact)", field="model")
         self.model = model
         preset = model.preset.planner
         self.gamma = cfg.gamma if cfg.gamma is not None else preset.gamma

@@ -116,7 +116,7 @@ def make(
             return PRMRL(checker.world, policy, PRMRLConfig.from_config(config))  # type: ignore[arg-type]
         if model is None:
             raise CprmInputError(f"model missing: planner {name} needs a floor-plan criticality model (such as "
-                                 "office-prmrl)", field="model")
+                                 "office-prmrl-compact)", field="model")
         ccfg = CriticalPRMRLConfig.from_config(config)
         if name == "critical-local-prm-rl":
             ccfg = dataclasses.replace(ccfg, critical_connection="radius")
