@@ -20,6 +20,8 @@ from cprm.worlds.families import FAMILIES, parse_param_strings
 @click.option("--worlds", type=int, default=1000, show_default=True)
 @click.option("--world-files", type=str, default=None, help="Label the .json box worlds in this folder instead.")
 @click.option("--n", "n", type=int, default=1000, show_default=True, help="Roadmap samples per world.")
+@click.option("--roadmaps-per-world", type=int, default=1, show_default=True,
+              help="Roadmaps labelled on each world, each with its own samples (many labels from few worlds).")
 @click.option("--roots", type=int, default=None, help="Shortest-path roots m per world (default: n, exact).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--no-smoothing", "smoothing", is_flag=True, flag_value=False, default=True,
@@ -44,7 +46,8 @@ from cprm.worlds.families import FAMILIES, parse_param_strings
 @click.option("--workers", type=int, default=None, help="Local processes or Ray CPUs (default: all cores).")
 @click.option("--ray-address", type=str, default=None, help="Connect to this Ray cluster instead of starting one.")
 @click.option("--out", required=True, type=click.Path(file_okay=False))
-def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | None, n: int, roots: int | None,
+def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | None, n: int,
+          roadmaps_per_world: int, roots: int | None,
           seed: int, smoothing: bool, gamma_multiplier: float, resolution: float | None, robot: str,
           local_planner: str | None, policy: str | None, trials: int | None, max_edge_length: float | None,
           shard_size: int, grid_cells: int | None, executor: str, workers: int | None, ray_address: str | None,
@@ -57,7 +60,7 @@ def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | 
     fields: dict[str, Any] = dict(
         n=n, roots=roots, seed=seed, smoothing=smoothing,
         gamma_multiplier=gamma_multiplier, resolution=resolution, shard_size=shard_size, grid_cells=grid_cells,
-        robot=robot,
+        robot=robot, roadmaps_per_world=roadmaps_per_world,
     )
     floor_flags = {"--local-planner": local_planner, "--policy": policy, "--trials": trials,
                    "--max-edge-length": max_edge_length}

@@ -52,6 +52,11 @@ class LabelJob:
     worlds: int = 1000
     #: Roadmap samples per world.
     n: int = 1000
+    #: Roadmaps built and labelled on each world, each from its own seeds (the entries of
+    #: world ``w`` are ``w * r .. w * r + r - 1``): many labels from a few worlds, as the
+    #: paper's physical experiment's "2 environments, 5k samples", without one huge
+    #: roadmap whose smoothing tests grow with n².
+    roadmaps_per_world: int = 1
     #: Shortest-path roots per world (``None`` = n, exact).
     roots: int | None = None
     seed: int = 0
@@ -83,7 +88,8 @@ class LabelJob:
 
     @property
     def n_worlds(self) -> int:
-        return len(self.world_files) if self.world_files is not None else self.worlds
+        """Labelled entries (one roadmap each): worlds × roadmaps_per_world, or one per file."""
+        return len(self.world_files) if self.world_files is not None else self.worlds * self.roadmaps_per_world
 
     @property
     def n_shards(self) -> int:
@@ -99,6 +105,12 @@ class LabelJob:
                 raise CprmInputError(f"worlds must be >= 1, got {self.worlds}", field="worlds")
         elif not self.world_files:
             raise CprmInputError("no world files to label", field="world_files")
+        elif self.roadmaps_per_world != 1:
+            raise CprmInputError("roadmaps_per_world applies to a family's worlds; label world files once each",
+                                 field="roadmaps_per_world")
+        if self.roadmaps_per_world < 1:
+            raise CprmInputError(f"roadmaps_per_world must be >= 1, got {self.roadmaps_per_world}",
+                                 field="roadmaps_per_world")
         if self.n < 1:
             raise CprmInputError(f"n must be >= 1 (an empty roadmap has nothing to label), got {self.n}", field="n")
         if self.roots is not None and not 1 <= self.roots <= self.n:
@@ -141,9 +153,14 @@ class LabelJob:
 
 
 def world_seeds(job: LabelJob, index: int) -> tuple[int, int, int]:
-    """Seeds of world ``index``: (world generator, roadmap sampler, root choice)."""
-    state = np.random.SeedSequence(job.seed, spawn_key=(index,)).generate_state(3)
-    return int(state[0]), int(state[1]), int(state[2])
+    """Seeds of entry ``index``: (world generator, roadmap sampler, root choice). The
+    entries of one world share its generator seed and draw their own roadmaps."""
+    world, copy = divmod(index, job.roadmaps_per_world)
+    state = np.random.SeedSequence(job.seed, spawn_key=(world,)).generate_state(3)
+    if copy == 0:
+        return int(state[0]), int(state[1]), int(state[2])
+    own = np.random.SeedSequence(job.seed, spawn_key=(world, copy)).generate_state(2)
+    return int(state[0]), int(own[0]), int(own[1])
 
 
 def file_digest(path: str | os.PathLike) -> str:

@@ -204,6 +204,8 @@ class DatasetPreset:
     params: dict[str, Any] = field(default_factory=dict)
     worlds: int = 1000
     n: int = 1000
+    #: Roadmaps labelled on each world (see :class:`cprm.labels.job.LabelJob`).
+    roadmaps_per_world: int = 1
     roots: int | None = None
     seed: int = 0
     #: The robot whose roadmaps are labelled (:data:`cprm.robots.ROBOTS`).

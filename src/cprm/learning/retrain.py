@@ -27,7 +27,7 @@ MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 #: The models cprm ships, in training order.
 SHIPPED = ("narrow2d-local", "narrow2d-local-paper", "narrow2d-exact", "narrow3d-local", "narrow3d-local-paper",
            "narrow3d-exact", "voronoi2d-se2", "narrow3d-se3-exact", "narrow3d-se3-local", "narrow3d-se3-local-compact",
-           "office-prmrl-compact", "office-prmrl-sl")
+           "office-prmrl-compact", "office-prmrl-sl", "office-prmrl-physical-compact")
 #: Seed of the held-out evaluation datasets (their size is the preset's ``held_out_worlds``).
 HELD_OUT_SEED = 1
 
@@ -47,7 +47,7 @@ def dataset_job(preset: Preset, held_out: bool = False) -> LabelJob:
              "max_edge_length": d.max_edge_length} if get_family(d.family).kind == "grid" else {}
     worlds, seed = (d.held_out_worlds, HELD_OUT_SEED) if held_out else (d.worlds, d.seed)
     return LabelJob(family=d.family, params=d.params, worlds=worlds, n=d.n, roots=d.roots, seed=seed, robot=d.robot,
-                    shard_size=d.shard_size, **floor)
+                    shard_size=d.shard_size, roadmaps_per_world=d.roadmaps_per_world, **floor)
 
 
 def ensure_dataset(job: LabelJob, folder: Path, progress: bool = True) -> Path:

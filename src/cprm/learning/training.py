@@ -41,6 +41,10 @@ class LabelledStates:
     world: NDArray[np.intp]
     scores: NDArray[np.float64]
     config: dict[str, Any] = field(default_factory=dict)
+    #: The world (floor) each entry of ``inputs`` was labelled on: a job with several
+    #: roadmaps per world has several entries per world, and they must not straddle the
+    #: training/validation split (``None`` = one entry per world).
+    entry_world: NDArray[np.intp] | None = None
 
     @property
     def target(self) -> NDArray[np.float32]:
@@ -55,7 +59,7 @@ def load_labelled_states(data: str | Path, preset: Preset) -> LabelledStates:
     folder = Path(data)
     manifest = read_manifest(folder)
     spec = preset.features
-    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("states", "scores", "counts", "bounds", "grid", "exact")}
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("states", "scores", "counts", "bounds", "grid", "exact", "ids")}
     worlds: list[World] = []  # metric features cut their grids from the worlds themselves
     for arrays in iter_shards(folder):
         if spec.cell_size is not None:
@@ -66,6 +70,7 @@ def load_labelled_states(data: str | Path, preset: Preset) -> LabelledStates:
         parts["bounds"].append(arrays["bounds"])
         parts["grid"].append(arrays["grid"])
         parts["exact"].append(arrays["exact"])
+        parts["ids"].append(arrays["world_ids"])
     if not parts["states"]:
         raise CprmInputError(f"{folder}: the dataset has no worlds")
     states = np.concatenate(parts["states"])
@@ -85,12 +90,14 @@ def load_labelled_states(data: str | Path, preset: Preset) -> LabelledStates:
     except CprmInputError as exc:
         raise CprmInputError(f"{folder}: {exc}") from None
     counts = np.concatenate(parts["counts"])
+    per_world = int(manifest["config"].get("roadmaps_per_world", 1))
     return LabelledStates(
         inputs=inputs,
         states=states,
         world=np.repeat(np.arange(len(counts)), counts),
         scores=np.concatenate(parts["scores"]),
         config=manifest["config"],
+        entry_world=np.concatenate(parts["ids"]).astype(np.intp) // per_world if per_world > 1 else None,
     )
 
 
@@ -101,6 +108,17 @@ def split_worlds(n_worlds: int, val_fraction: float, rng: np.random.Generator) -
     n_val = min(max(1, round(val_fraction * n_worlds)), n_worlds - 1)
     order = rng.permutation(n_worlds)
     return np.sort(order[n_val:]), np.sort(order[:n_val])
+
+
+def split_by_world(entry_world: NDArray[np.intp], val_fraction: float,
+                   rng: np.random.Generator) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Training and validation entries, split by whole worlds: the roadmaps labelled on
+    one world (``entry_world`` names each entry's) stay on one side, so validation
+    never scores states of a floor the network trained on."""
+    worlds = np.unique(entry_world)
+    train_w, _ = split_worlds(len(worlds), val_fraction, rng)
+    in_train = np.isin(entry_world, worlds[train_w])
+    return np.flatnonzero(in_train), np.flatnonzero(~in_train)
 
 
 def balanced_batches(
@@ -153,8 +171,9 @@ def train_model(
     torch.manual_seed(cfg.seed)
     t_start = time.perf_counter()
     load_at_start = load_average()
-    train_w, val_w = split_worlds(data.inputs.n_worlds, cfg.val_fraction, rng)
-    in_train = np.isin(data.world, train_w)
+    entry_world = data.entry_world if data.entry_world is not None else np.arange(data.inputs.n_worlds)
+    train_e, _ = split_by_world(entry_world, cfg.val_fraction, rng)
+    in_train = np.isin(data.world, train_e)
     critical = data.scores > 0
     tr_crit = np.flatnonzero(in_train & critical)
     tr_other = np.flatnonzero(in_train & ~critical)
@@ -214,8 +233,8 @@ def train_model(
         best_val_loss=best_loss,
         history=history,
         wall_s=time.perf_counter() - t_start,
-        train_worlds=len(train_w),
-        val_worlds=len(val_w),
+        train_worlds=len(np.unique(entry_world[train_e])),
+        val_worlds=len(np.unique(entry_world)) - len(np.unique(entry_world[train_e])),
         train_critical=len(tr_crit),
         val_critical=len(va_crit),
     )
