@@ -4,14 +4,14 @@ office floor (the paper's Sec. V-C); see :mod:`cprm.bench.floors` for what is me
 Writes benchmarks/results/critical-prm-rl.{txt,json,png}.
 
 Run: .venv/bin/python benchmarks/bench_critical_prm_rl.py [--ns 100,200,300,400] [--workers 2]
-         [--uniform-ns 600,800,1200] [--resume]
+         [--uniform-ns 600,800,1200] [--methods prm-rl-range --range-ns 500] [--resume]
 """
 
 from __future__ import annotations
 
 import argparse
 
-from cprm.bench.floors import METHODS, FloorBenchConfig, run_floor_bench
+from cprm.bench.floors import FloorBenchConfig, run_floor_bench
 
 
 def main() -> None:
@@ -21,20 +21,23 @@ def main() -> None:
     parser.add_argument("--min-distance", type=float, default=8.0)
     parser.add_argument("--ns", default="100,200,300,400")
     parser.add_argument("--seeds", default="0")
-    parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--methods", default=",".join(FloorBenchConfig.methods),
+                        help="Of prm-rl, prm-rl-range, critical-prm-rl, critical-prm-rl-sl, critical-local-prm-rl.")
     parser.add_argument("--policy", default="office-ppo")
     parser.add_argument("--model", default="office-prmrl-compact")
     parser.add_argument("--sl-model", default="office-prmrl-sl")
     parser.add_argument("--executions", type=int, default=5)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--uniform-ns", default="", help="Extra budgets for prm-rl only, e.g. 600,800,1200.")
+    parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
     parser.add_argument("--out", default="benchmarks/results/critical-prm-rl")
     a = parser.parse_args()
     cfg = FloorBenchConfig(a.floor_seed, a.problems, a.min_distance, tuple(int(n) for n in a.ns.split(",")),
                            tuple(int(s) for s in a.seeds.split(",")), tuple(a.methods.split(",")), a.policy, a.model,
                            a.sl_model, a.executions, a.workers,
-                           tuple(int(n) for n in a.uniform_ns.split(",") if n))
+                           tuple(int(n) for n in a.uniform_ns.split(",") if n),
+                           tuple(int(n) for n in a.range_ns.split(",") if n))
     print(run_floor_bench(cfg, a.out, resume=a.resume))
 
 

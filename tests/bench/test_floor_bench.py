@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cprm.bench.floors import FloorBenchConfig, problems, run_floor_bench, time_to
+from cprm.bench.floors import FloorBenchConfig, problems, run_floor_bench, summarise, time_to
 from cprm.errors import CprmInputError
 from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import Preset
@@ -62,3 +62,23 @@ def test_resume_reuses_matching_runs_and_adds_uniform_budgets(tmp_path):
     # another floor's report is not reused
     other = FloorBenchConfig(floor_seed=2001, problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0)
     assert "reused" not in run_floor_bench(other, tmp_path / "b", resume=True)
+
+
+def fake_run(method: str, n: int, build_s: float, solved: int) -> dict:
+    probs = [{"success": k < solved, "cost": 10.0 if k < solved else None, "query_s": 0.0, "executed": None}
+             for k in range(10)]
+    return {"method": method, "n": n, "seed": 0, "build_s": build_s, "link_radius": 5.0, "critical": 0,
+            "predict_s": 0.0, "problems": probs}
+
+
+def test_learned_methods_are_timed_against_both_uniform_baselines() -> None:
+    runs = [fake_run("prm-rl", 100, 10.0, 4), fake_run("prm-rl", 200, 100.0, 8),
+            fake_run("prm-rl-range", 100, 20.0, 6), fake_run("prm-rl-range", 200, 40.0, 7),
+            fake_run("critical-prm-rl", 100, 5.0, 9)]
+    lines, summary = summarise(runs, ["prm-rl", "prm-rl-range", "critical-prm-rl"])
+    row = next(line for line in lines if line.startswith("| critical-prm-rl | 5.0 s"))
+    # 50%: prm-rl at 10^(1 + 1/4) s, prm-rl-range at 20 s; 75%: prm-rl at 10^(1 + 7/8) s, never prm-rl-range
+    assert f"({10 ** 1.25 / 5:.1f}x sooner than prm-rl, 4.0x sooner than prm-rl-range)" in row
+    assert f"({10 ** 1.875 / 5:.1f}x sooner than prm-rl, prm-rl-range: not reached)" in row
+    assert summary["time_to"]["prm-rl-range"]["0.90"] is None
+    assert next(line for line in lines if line.startswith("| prm-rl-range | 20.0 s |")).endswith("not reached |")

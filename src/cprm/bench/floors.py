@@ -15,6 +15,8 @@ linking within the policy's range for all):
 
 - ``prm-rl``: uniform nodes linked within r_n (the PRM* radius of n nodes over the
   floor's free area, at most the policy's 5 m range);
+- ``prm-rl-range``: uniform nodes linked as far as the policy reaches (5 m), PRM-RL's
+  own rule: many more edge tests than ``prm-rl``, a better-connected roadmap;
 - ``critical-prm-rl``: λ·log n nodes drawn by the model (office-prmrl-compact) from Γ·n
   candidates and linked as far as the policy reaches, the rest within r_n;
 - ``critical-prm-rl-sl``: the same with the SL model (office-prmrl-sl);
@@ -37,8 +39,11 @@ from typing import Any
 import numpy as np
 
 from cprm.errors import CprmInputError
+from cprm.worlds.grid import GridWorld
 
-METHODS = ("prm-rl", "critical-prm-rl", "critical-prm-rl-sl", "critical-local-prm-rl")
+METHODS = ("prm-rl", "prm-rl-range", "critical-prm-rl", "critical-prm-rl-sl", "critical-local-prm-rl")
+#: The uniform baselines the learned methods' times are compared with.
+UNIFORM = ("prm-rl", "prm-rl-range")
 #: The held-out floor's family parameters: the labelled floors' clutter, a little larger.
 PARAMS = {"size_min": 25.0, "size_max": 25.0, "clutter": 8.0}
 
@@ -52,7 +57,7 @@ class FloorBenchConfig:
     min_distance: float = 8.0
     ns: tuple[int, ...] = (100, 200, 300, 400)
     seeds: tuple[int, ...] = (0,)
-    methods: tuple[str, ...] = METHODS
+    methods: tuple[str, ...] = tuple(m for m in METHODS if m != "prm-rl-range")
     policy: str = "office-ppo"
     model: str = "office-prmrl-compact"
     sl_model: str = "office-prmrl-sl"
@@ -61,6 +66,11 @@ class FloorBenchConfig:
     #: Budgets run for ``prm-rl`` only, beyond ``ns`` (uniform needs more nodes to reach
     #: the success rates Critical PRM-RL reaches).
     uniform_ns: tuple[int, ...] = ()
+    #: Budgets run for ``prm-rl-range`` only, beyond ``ns``.
+    range_ns: tuple[int, ...] = ()
+    #: A shipped real map (:data:`cprm.maps.MAPS`) to plan on instead of the office floor
+    #: ``floor_seed`` (the physical-experiment analogue plans on ``tb3_office_raw``).
+    map: str | None = None
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.methods) - set(METHODS))
@@ -68,26 +78,42 @@ class FloorBenchConfig:
             raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
         if self.problems < 1 or self.executions < 0 or self.workers < 1 or not self.ns or not self.seeds:
             raise CprmInputError("problems and workers must be >= 1, executions >= 0, and ns and seeds non-empty")
+        if self.map is not None:
+            from cprm.maps import map_path
+
+            map_path(self.map)  # an unknown name fails here, before any run
+
+    @property
+    def floor_name(self) -> str:
+        return f"map {self.map}" if self.map is not None else f"office seed {self.floor_seed}"
 
 
-def floor(seed: int):
+def floor(seed: int, map_name: str | None = None) -> GridWorld:
+    """The bench's floor: office floor ``seed``, or the shipped map ``map_name``."""
+    if map_name is not None:
+        from cprm.maps import load_map
+
+        return load_map(map_name)
     from cprm.worlds import generate_world
 
-    return generate_world("office", seed, PARAMS)
+    world = generate_world("office", seed, PARAMS)
+    assert isinstance(world, GridWorld)
+    return world
 
 
-def problems(seed: int, count: int, min_distance: float) -> np.ndarray:
+def problems(seed: int, count: int, min_distance: float, map_name: str | None = None) -> np.ndarray:
     """``count`` start/goal pairs ``[count, 2, 2]`` in the floor's largest region."""
     from cprm.nav.floors import FloorSet
 
-    fs = FloorSet([floor(seed)], 0.3, 0.1)
+    fs = FloorSet([floor(seed, map_name)], 0.3, 0.1)
     labels, counts = np.unique(fs.free_region, return_counts=True)
     cells = fs.free_xy[fs.free_region == labels[counts.argmax()]]
     rng = np.random.default_rng(12345)
     a = cells[rng.integers(len(cells), size=(100 * count, 2))]
     far = np.flatnonzero(np.linalg.norm(a[:, 0] - a[:, 1], axis=1) >= min_distance)
     if len(far) < count:
-        raise CprmInputError(f"office seed {seed}: too few start/goal pairs {min_distance:g} m apart in its largest "
+        name = f"map {map_name}" if map_name is not None else f"office seed {seed}"
+        raise CprmInputError(f"{name}: too few start/goal pairs {min_distance:g} m apart in its largest "
                              "region; lower min_distance", field="min_distance")
     return a[far[:count]]
 
@@ -105,14 +131,14 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
     from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 
     torch.set_num_threads(1)
-    world = floor(args["floor_seed"])
+    world = floor(args["floor_seed"], args["map"])
     policy = load_policy(args["policy"])
-    pairs = problems(args["floor_seed"], args["problems"], args["min_distance"])
+    pairs = problems(args["floor_seed"], args["problems"], args["min_distance"], args["map"])
     with threadpool_limits(1):
         floors = FloorSet([world], policy.config.robot.radius, PRMRLConfig.node_margin)
         planner: PRMRL
-        if method == "prm-rl":
-            radius = floor_radius(floors, n, PRMRLConfig.max_edge_length)
+        if method in UNIFORM:
+            radius = floor_radius(floors, n, PRMRLConfig.max_edge_length) if method == "prm-rl" else None
             planner = PRMRL(world, policy, PRMRLConfig(n=n, seed=seed, radius=radius), floors)
         else:
             model = load_model(args["sl_model"] if method.endswith("-sl") else args["model"])
@@ -152,7 +178,7 @@ def time_to(rate: float, points: list[tuple[float, float]]) -> float | None:
     return None
 
 
-def network_cost(models: list[str]) -> list[str]:
+def network_cost(models: list[str], world: GridWorld) -> list[str]:
     """Seconds per candidate of each model's network on one core (untrained weights: the
     cost does not depend on them)."""
     import torch
@@ -162,7 +188,6 @@ def network_cost(models: list[str]) -> list[str]:
     from cprm.nav.floors import FloorSet
 
     torch.set_num_threads(1)
-    world = floor(2000)
     xy, _ = FloorSet([world], 0.3, 0.1).sample_starts(np.random.default_rng(0), 0, 1000)
     out = []
     for name in models:
@@ -173,6 +198,15 @@ def network_cost(models: list[str]) -> list[str]:
         out.append(f"{name}: {t['network'] / len(xy) * 1e3:.2f} ms a candidate (network), "
                    f"{t['features'] / len(xy) * 1e6:.0f} µs (features), one core")
     return out
+
+
+def cost_presets(cfg: FloorBenchConfig) -> list[str]:
+    """The presets whose network cost a report prints: the model's, after the paper-size
+    network's that it is the compact variant of."""
+    from cprm.learning.preset import preset_names
+
+    names = [cfg.model.removesuffix("-compact")] if cfg.model.endswith("-compact") else []
+    return [n for n in (*names, cfg.model) if n in preset_names()]
 
 
 def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[str], dict[str, Any]]:
@@ -208,13 +242,12 @@ def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[s
         reach[method] = {f"{r:.2f}": time_to(r, curves.get(method, [])) for r in (0.5, 0.75, 0.9)}
         cells = []
         for key, t in reach[method].items():
-            base = reach.get("prm-rl", {}).get(key)
+            bases = [(u, reach[u][key]) for u in UNIFORM if u in reach and u != method and method not in UNIFORM]
             if t is None:
                 cells.append("not reached")
-            elif method != "prm-rl" and base is not None:
-                cells.append(f"{t:.1f} s ({base / t:.1f}x sooner than prm-rl)")
             else:
-                cells.append(f"{t:.1f} s")
+                ratios = [f"{b / t:.1f}x sooner than {u}" if b is not None else f"{u}: not reached" for u, b in bases]
+                cells.append(f"{t:.1f} s" + (f" ({', '.join(ratios)})" if ratios else ""))
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return lines, {"table": table, "time_to": reach}
 
@@ -245,7 +278,7 @@ def plot(path: Path, table: list[dict[str, Any]], methods: list[str], title: str
 
 
 #: Config fields that change what one (method, n, seed) run measures.
-RUN_FIELDS = ("floor_seed", "problems", "min_distance", "policy", "model", "sl_model", "executions")
+RUN_FIELDS = ("floor_seed", "map", "problems", "min_distance", "policy", "model", "sl_model", "executions")
 
 
 def _reusable(path: Path, spec: dict[str, Any]) -> dict[tuple[str, int, int], dict[str, Any]]:
@@ -264,7 +297,8 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     problems and models, and runs only the missing (method, n, seed)."""
     spec = asdict(cfg)
     path = Path(out)
-    budgets = {m: sorted(set(cfg.ns) | (set(cfg.uniform_ns) if m == "prm-rl" else set())) for m in cfg.methods}
+    extra = {"prm-rl": cfg.uniform_ns, "prm-rl-range": cfg.range_ns}
+    budgets = {m: sorted(set(cfg.ns) | set(extra.get(m, ()))) for m in cfg.methods}
     tasks = [(m, n, s) for m in cfg.methods for n in budgets[m] for s in cfg.seeds]
     done = _reusable(path.with_suffix(".json"), spec) if resume else {}
     todo = [t for t in tasks if t not in done]
@@ -280,10 +314,11 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     done.update({(r["method"], r["n"], r["seed"]): r for r in fresh})
     results = [done[t] for t in tasks]
     seeds = ",".join(map(str, cfg.seeds))
-    title = (f"office seed {cfg.floor_seed} ({PARAMS['size_min']:g} m, clutter {PARAMS['clutter']:g}), "
-             f"{cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
+    where = (cfg.floor_name if cfg.map is not None
+             else f"{cfg.floor_name} ({PARAMS['size_min']:g} m, clutter {PARAMS['clutter']:g})")
+    title = (f"{where}, {cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
     lines, summary = summarise(results, list(cfg.methods))
-    cost = network_cost(["office-prmrl", "office-prmrl-compact"])
+    cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
     reused = f", {len(tasks) - len(todo)} runs reused from the previous report" if len(todo) < len(tasks) else ""
     text = "\n".join([f"Critical PRM-RL bench: {title}; models {cfg.model} / {cfg.sl_model}; "
                       f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s){reused}", "",

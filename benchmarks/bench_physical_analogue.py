@@ -1,0 +1,57 @@
+"""The physical-experiment analogue (the paper's robot experiment): Critical PRM-RL with
+the office-prmrl-physical-compact model (an 8 m image, two training floors) against
+uniform PRM-RL on a real SLAM map never trained on, tb3_office_raw.
+
+Two parts:
+
+1. success and cost against computation time over ``--problems`` problems, as
+   bench_critical_prm_rl.py measures them (see :mod:`cprm.bench.floors`);
+2. the paper's execution comparison: the same ``--pairs`` long-range problems planned on
+   one uniform and one critical roadmap, each path executed ``--executions`` times (see
+   :mod:`cprm.bench.execution`).
+
+Writes benchmarks/results/physical-analogue.{txt,json,png} and
+benchmarks/results/physical-analogue-execution.{txt,json,png}.
+
+Run: .venv/bin/python benchmarks/bench_physical_analogue.py [--ns 100,200,300] [--workers 2]
+         [--uniform-ns 400,600] [--uniform-n 400 --critical-n 200] [--resume]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from cprm.bench.execution import ExecutionComparisonConfig, run_execution_comparison
+from cprm.bench.floors import FloorBenchConfig, run_floor_bench
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--map", default="tb3_office_raw")
+    parser.add_argument("--model", default="office-prmrl-physical-compact")
+    parser.add_argument("--problems", type=int, default=50)
+    parser.add_argument("--min-distance", type=float, default=6.0)
+    parser.add_argument("--ns", default="100,200,300")
+    parser.add_argument("--uniform-ns", default="400,600", help="Extra budgets for prm-rl only.")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
+    parser.add_argument("--uniform-n", type=int, default=200, help="The execution comparison's uniform roadmap.")
+    parser.add_argument("--critical-n", type=int, default=200, help="The execution comparison's critical roadmap.")
+    parser.add_argument("--pairs", type=int, default=6)
+    parser.add_argument("--executions", type=int, default=20)
+    parser.add_argument("--skip-curves", action="store_true", help="Run only the execution comparison.")
+    parser.add_argument("--out", default="benchmarks/results/physical-analogue")
+    a = parser.parse_args()
+    if not a.skip_curves:
+        cfg = FloorBenchConfig(problems=a.problems, min_distance=a.min_distance,
+                               ns=tuple(int(n) for n in a.ns.split(",")), methods=("prm-rl", "critical-prm-rl"),
+                               model=a.model, executions=5, workers=a.workers,
+                               uniform_ns=tuple(int(n) for n in a.uniform_ns.split(",") if n), map=a.map)
+        print(run_floor_bench(cfg, a.out, resume=a.resume))
+    comparison = ExecutionComparisonConfig(map=a.map, uniform_n=a.uniform_n, critical_n=a.critical_n, pairs=a.pairs,
+                                           min_distance=a.min_distance, executions=a.executions, model=a.model)
+    print(run_execution_comparison(comparison, f"{a.out}-execution"))
+
+
+if __name__ == "__main__":
+    main()
