@@ -31,16 +31,19 @@ def test_unknown_maps_are_refused() -> None:
         FloorBenchConfig(map="atlantis")
     with pytest.raises(CprmInputError, match="unknown map 'atlantis'"):
         ExecutionComparisonConfig(map="atlantis")
-    with pytest.raises(CprmInputError, match="must be >= 1"):
+    with pytest.raises(CprmInputError, match="executions must be >= 1, got 0"):
         ExecutionComparisonConfig(executions=0)
+    with pytest.raises(CprmInputError, match="uniform must be one of prm-rl, prm-rl-range, got 'rrt'"):
+        ExecutionComparisonConfig(uniform="rrt")
 
 
 def test_totals_count_a_pair_without_a_path_as_every_execution_failing() -> None:
     run = {"success": True, "path": [[0, 0], [1, 0], [2, 0]], "cost": 2.0, "arrived": 3}
-    report = {"config": {"executions": 4}, "pairs": [[[0, 0], [3, 4]], [[0, 0], [6, 8]]],
-              "roadmaps": {"prm-rl": {"n": 10, "critical": 0, "edges": 5, "build_s": 1.0,
+    report = {"config": {"executions": 4}, "kinds": ["prm-rl", "critical-prm-rl"],
+              "pairs": [[[0, 0], [3, 4]], [[0, 0], [6, 8]]],
+              "roadmaps": {"prm-rl": {"n": 10, "critical": 0, "edges": 5, "build_s": 1.0, "radius": 2.0,
                                       "runs": [run, {"success": False}]},
-                           "critical-prm-rl": {"n": 10, "critical": 3, "edges": 9, "build_s": 2.0,
+                           "critical-prm-rl": {"n": 10, "critical": 3, "edges": 9, "build_s": 2.0, "radius": 5.0,
                                                "runs": [run, {**run, "arrived": 4}]}}}
     text = "\n".join(summary_lines(report))
     assert "| 0 | 5.0 | 3, 2.0, 3/4 | 3, 2.0, 3/4 |" in text and "| 1 | 10.0 | no path | 3, 2.0, 4/4 |" in text
@@ -70,10 +73,13 @@ def test_a_tiny_comparison_runs_end_to_end_on_a_real_map(tmp_path, monkeypatch) 
                                "features": {"kind": "local", "dim": 2, "cell_size": 0.2, "patch": 10},
                                "network": {"type": "mlp", "hidden": [8]}, "planner": {"lam": 2.0}})
     model = str(CriticalityModel.untrained(preset).save(tmp_path / "tiny.pt"))
-    cfg = ExecutionComparisonConfig(uniform_n=20, critical_n=20, pairs=2, executions=3, model=model)
+    cfg = ExecutionComparisonConfig(uniform="prm-rl-range", uniform_n=20, critical_n=20, pairs=2, executions=3,
+                                    model=model)
     text = run_execution_comparison(cfg, tmp_path / "cmp")
     report = json.loads((tmp_path / "cmp.json").read_text())
+    assert report["kinds"] == ["prm-rl-range", "critical-prm-rl"]
     assert report["roadmaps"]["critical-prm-rl"]["critical"] == round(2.0 * np.log(20))
+    assert report["roadmaps"]["prm-rl-range"]["radius"] == 5.0  # the policy's whole range
     solved = [r for rm in report["roadmaps"].values() for r in rm["runs"] if r["success"]]
     assert solved and report["pairs"] == pairs.tolist()
     for r in solved:

@@ -82,3 +82,26 @@ def test_learned_methods_are_timed_against_both_uniform_baselines() -> None:
     assert f"({10 ** 1.875 / 5:.1f}x sooner than prm-rl, prm-rl-range: not reached)" in row
     assert summary["time_to"]["prm-rl-range"]["0.90"] is None
     assert next(line for line in lines if line.startswith("| prm-rl-range | 20.0 s |")).endswith("not reached |")
+
+
+def test_ratios_do_not_depend_on_method_order_and_say_later_when_slower() -> None:
+    runs = [fake_run("critical-prm-rl", 100, 50.0, 9), fake_run("prm-rl", 100, 10.0, 9)]
+    lines, _ = summarise(runs, ["critical-prm-rl", "prm-rl"])  # the learned method listed first
+    assert any(line.startswith("| critical-prm-rl | 50.0 s (5.0x later than prm-rl)") for line in lines)
+
+
+def test_budgets_for_a_method_not_run_are_refused() -> None:
+    with pytest.raises(CprmInputError, match="range_ns gives budgets to prm-rl-range, which is not among the methods"):
+        FloorBenchConfig(range_ns=(500,))
+    assert FloorBenchConfig(methods=("prm-rl", "critical-prm-rl-sl")).models == ("office-prmrl-sl",)
+    assert FloorBenchConfig(methods=("prm-rl", "prm-rl-range")).models == ()
+
+
+def test_resume_refuses_runs_of_other_weights(tmp_path) -> None:
+    cfg = FloorBenchConfig(problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0)
+    run_floor_bench(cfg, tmp_path / "b")
+    report = json.loads((tmp_path / "b.json").read_text())
+    assert report["digests"] == cfg.digests() and "office-ppo" in report["digests"]
+    report["digests"]["office-ppo"] = "0" * 64  # as if the policy had been retrained since
+    (tmp_path / "b.json").write_text(json.dumps(report))
+    assert "reused" not in run_floor_bench(cfg, tmp_path / "b", resume=True)

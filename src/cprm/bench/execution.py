@@ -22,10 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from cprm.bench.floors import UNIFORM
 from cprm.errors import CprmInputError
-
-#: The two roadmaps compared, in report order.
-KINDS = ("prm-rl", "critical-prm-rl")
 
 
 @dataclass
@@ -33,6 +31,9 @@ class ExecutionComparisonConfig:
     """The building, the two roadmaps' budgets, the problems and the repetitions."""
 
     map: str = "tb3_office_raw"
+    #: The uniform roadmap's edge rule: ``prm-rl`` (within r_n, as the floor bench's
+    #: baseline) or ``prm-rl-range`` (as far as the policy reaches, PRM-RL's own rule).
+    uniform: str = "prm-rl"
     uniform_n: int = 200
     critical_n: int = 200
     pairs: int = 6
@@ -43,8 +44,11 @@ class ExecutionComparisonConfig:
     model: str = "office-prmrl-physical-compact"
 
     def __post_init__(self) -> None:
-        if min(self.uniform_n, self.critical_n, self.pairs, self.executions) < 1:
-            raise CprmInputError("uniform_n, critical_n, pairs and executions must be >= 1")
+        for name in ("uniform_n", "critical_n", "pairs", "executions"):
+            if getattr(self, name) < 1:
+                raise CprmInputError(f"{name} must be >= 1, got {getattr(self, name)}", field=name)
+        if self.uniform not in UNIFORM:
+            raise CprmInputError(f"uniform must be one of {', '.join(UNIFORM)}, got {self.uniform!r}", field="uniform")
         from cprm.maps import map_path
 
         map_path(self.map)
@@ -55,8 +59,8 @@ def _planner(kind: str, cfg: ExecutionComparisonConfig, world: Any, policy: Any,
     from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig, floor_radius
     from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 
-    if kind == "prm-rl":
-        radius = floor_radius(floors, cfg.uniform_n, PRMRLConfig.max_edge_length)
+    if kind in UNIFORM:
+        radius = floor_radius(floors, cfg.uniform_n, PRMRLConfig.max_edge_length) if kind == "prm-rl" else None
         return PRMRL(world, policy, PRMRLConfig(n=cfg.uniform_n, seed=cfg.seed, radius=radius), floors)
     return CriticalPRMRL(world, policy, load_model(cfg.model), CriticalPRMRLConfig(n=cfg.critical_n, seed=cfg.seed),
                          floors)
@@ -79,13 +83,13 @@ def compare_executions(cfg: ExecutionComparisonConfig) -> dict[str, Any]:
     policy = load_policy(cfg.policy)
     pairs = problems(0, cfg.pairs, cfg.min_distance, cfg.map)
     floors = FloorSet([world], policy.config.robot.radius, PRMRLConfig.node_margin)
-    report: dict[str, Any] = {"config": asdict(cfg), "pairs": pairs.tolist(), "roadmaps": {}}
+    kinds = [cfg.uniform, "critical-prm-rl"]
+    report: dict[str, Any] = {"config": asdict(cfg), "kinds": kinds, "pairs": pairs.tolist(), "roadmaps": {}}
     with threadpool_limits(1):
-        for k, kind in enumerate(KINDS):
+        for k, kind in enumerate(kinds):
             planner = _planner(kind, cfg, world, policy, floors)
-            t0 = time.perf_counter()
             planner.build()
-            build_s = time.perf_counter() - t0
+            build_s = planner.build_.timings["build"]  # as the floor bench counts it
             runs = []
             for i, (s, g) in enumerate(pairs):
                 r = planner.plan(s, g)
@@ -99,7 +103,7 @@ def compare_executions(cfg: ExecutionComparisonConfig) -> dict[str, Any]:
                                traces=[t[:, :2].round(3).tolist() for t in ex.traces],
                                reached=ex.reached.tolist())
                 runs.append(run)
-            report["roadmaps"][kind] = {"n": planner.config.n, "build_s": build_s,
+            report["roadmaps"][kind] = {"n": planner.config.n, "build_s": build_s, "radius": planner.build_.radius,
                                         "critical": int(len(getattr(planner, "critical_", []))),
                                         "edges": planner.roadmap_.n_edges, "runs": runs}
     return report
@@ -107,14 +111,14 @@ def compare_executions(cfg: ExecutionComparisonConfig) -> dict[str, Any]:
 
 def summary_lines(report: dict[str, Any]) -> list[str]:
     """The per-pair table and the totals of a report."""
-    cfg = report["config"]
+    cfg, kinds = report["config"], report["kinds"]
     k = cfg["executions"]
-    heads = " | ".join(f"{kind}: waypoints, cost (m), arrived" for kind in KINDS)
-    lines = [f"| pair | distance (m) | {heads} |", "|---|---|" + "---|" * len(KINDS)]
-    totals = {kind: [0, 0] for kind in KINDS}
+    heads = " | ".join(f"{kind}: waypoints, cost (m), arrived" for kind in kinds)
+    lines = [f"| pair | distance (m) | {heads} |", "|---|---|" + "---|" * len(kinds)]
+    totals = {kind: [0, 0] for kind in kinds}
     for i, (s, g) in enumerate(report["pairs"]):
         cells = []
-        for kind in KINDS:
+        for kind in kinds:
             run = report["roadmaps"][kind]["runs"][i]
             totals[kind][1] += k
             if not run["success"]:
@@ -124,11 +128,12 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
             cells.append(f"{len(run['path'])}, {run['cost']:.1f}, {run['arrived']}/{k}")
         lines.append(f"| {i} | {np.linalg.norm(np.subtract(g, s)):.1f} | " + " | ".join(cells) + " |")
     lines.append("")
-    for kind in KINDS:
+    for kind in kinds:
         rm = report["roadmaps"][kind]
         got, of = totals[kind]
         solved = sum(r["success"] for r in rm["runs"])
-        lines.append(f"{kind}: n={rm['n']} ({rm['critical']} critical), {rm['edges']} edges, built in "
+        lines.append(f"{kind}: n={rm['n']} ({rm['critical']} critical), links within {rm['radius']:.2f} m, "
+                     f"{rm['edges']} edges, built in "
                      f"{rm['build_s']:.1f} s; {solved}/{len(rm['runs'])} pairs planned; {got}/{of} executions "
                      f"arrived ({got / of:.0%}, a pair without a path counting as {k} failures)")
     return lines
@@ -144,9 +149,9 @@ def plot_comparison(path_png: str | Path, report: dict[str, Any]) -> None:
     free = np.argwhere(~world.blocked)  # the map's known part: most SLAM maps are mostly unknown
     lo = world.origin + world.resolution * free.min(axis=0) - 0.5
     hi = world.origin + world.resolution * (free.max(axis=0) + 1) + 0.5
-    fig, axes = plt.subplots(1, len(KINDS), figsize=(11, 6.5), layout="constrained")
+    fig, axes = plt.subplots(1, len(report["kinds"]), figsize=(11, 6.5), layout="constrained")
     colours = plt.get_cmap("tab10")
-    for ax, kind in zip(axes, KINDS):
+    for ax, kind in zip(axes, report["kinds"]):
         draw_world(ax, world)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])

@@ -78,10 +78,32 @@ class FloorBenchConfig:
             raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
         if self.problems < 1 or self.executions < 0 or self.workers < 1 or not self.ns or not self.seeds:
             raise CprmInputError("problems and workers must be >= 1, executions >= 0, and ns and seeds non-empty")
+        for name, extra, method in (("uniform_ns", self.uniform_ns, "prm-rl"),
+                                    ("range_ns", self.range_ns, "prm-rl-range")):
+            if extra and method not in self.methods:
+                raise CprmInputError(f"{name} gives budgets to {method}, which is not among the methods", field=name)
         if self.map is not None:
             from cprm.maps import map_path
 
             map_path(self.map)  # an unknown name fails here, before any run
+
+    @property
+    def models(self) -> tuple[str, ...]:
+        """The models the methods use."""
+        learned = any(m not in UNIFORM and not m.endswith("-sl") for m in self.methods)
+        return ((self.model,) if learned else ()) + ((self.sl_model,) if "critical-prm-rl-sl" in self.methods else ())
+
+    def digests(self) -> dict[str, str]:
+        """SHA-256 of the policy's and each used model's file: a resumed report reuses runs
+        only of the same weights, not merely of the same names."""
+        import hashlib
+
+        from cprm.learning.model import read_model_file
+        from cprm.policies import read_policy_file
+
+        out = {self.policy: hashlib.sha256(read_policy_file(self.policy)[1]).hexdigest()}
+        out.update({m: hashlib.sha256(read_model_file(m)[1]).hexdigest() for m in self.models})
+        return out
 
     @property
     def floor_name(self) -> str:
@@ -237,16 +259,16 @@ def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[s
                          f"{'-' if row['cost'] is None else format(row['cost'], '.1f')} |")
     lines += ["", "| method | " + " | ".join(f"time to {r:.0%}" for r in (0.5, 0.75, 0.9)) + " |",
               "|---|---|---|---|"]
-    reach: dict[str, dict[str, float | None]] = {}
+    reach = {m: {f"{r:.2f}": time_to(r, curves.get(m, [])) for r in (0.5, 0.75, 0.9)} for m in methods}
     for method in methods:
-        reach[method] = {f"{r:.2f}": time_to(r, curves.get(method, [])) for r in (0.5, 0.75, 0.9)}
         cells = []
         for key, t in reach[method].items():
-            bases = [(u, reach[u][key]) for u in UNIFORM if u in reach and u != method and method not in UNIFORM]
+            bases = [(u, reach[u][key]) for u in UNIFORM if u in reach and method not in UNIFORM]
             if t is None:
                 cells.append("not reached")
             else:
-                ratios = [f"{b / t:.1f}x sooner than {u}" if b is not None else f"{u}: not reached" for u, b in bases]
+                ratios = [f"{u}: not reached" if b is None else f"{b / t:.1f}x sooner than {u}" if b >= t
+                          else f"{t / b:.1f}x later than {u}" for u, b in bases]
                 cells.append(f"{t:.1f} s" + (f" ({', '.join(ratios)})" if ratios else ""))
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return lines, {"table": table, "time_to": reach}
@@ -281,12 +303,15 @@ def plot(path: Path, table: list[dict[str, Any]], methods: list[str], title: str
 RUN_FIELDS = ("floor_seed", "map", "problems", "min_distance", "policy", "model", "sl_model", "executions")
 
 
-def _reusable(path: Path, spec: dict[str, Any]) -> dict[tuple[str, int, int], dict[str, Any]]:
-    """Runs of an earlier report at ``path`` made with the same floor, problems and models."""
+def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str]) -> dict[tuple[str, int, int], dict[str, Any]]:
+    """Runs of an earlier report at ``path`` made with the same floor, problems and models
+    (a report from before digests were recorded is matched by names)."""
     if not path.exists():
         return {}
     old = json.loads(path.read_text())
     if any(old.get("config", {}).get(k) != spec[k] for k in RUN_FIELDS):
+        return {}
+    if any(old.get("digests", {}).get(name, digest) != digest for name, digest in digests.items()):
         return {}
     return {(r["method"], r["n"], r["seed"]): r for r in old.get("runs", [])}
 
@@ -300,7 +325,8 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     extra = {"prm-rl": cfg.uniform_ns, "prm-rl-range": cfg.range_ns}
     budgets = {m: sorted(set(cfg.ns) | set(extra.get(m, ()))) for m in cfg.methods}
     tasks = [(m, n, s) for m in cfg.methods for n in budgets[m] for s in cfg.seeds]
-    done = _reusable(path.with_suffix(".json"), spec) if resume else {}
+    digests = cfg.digests()
+    done = _reusable(path.with_suffix(".json"), spec, digests) if resume else {}
     todo = [t for t in tasks if t not in done]
     t0 = time.perf_counter()
     if cfg.workers == 1 or len(todo) <= 1:
@@ -320,11 +346,13 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     lines, summary = summarise(results, list(cfg.methods))
     cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
     reused = f", {len(tasks) - len(todo)} runs reused from the previous report" if len(todo) < len(tasks) else ""
-    text = "\n".join([f"Critical PRM-RL bench: {title}; models {cfg.model} / {cfg.sl_model}; "
+    models = f"models {' / '.join(cfg.models)}" if cfg.models else "no model"
+    text = "\n".join([f"Critical PRM-RL bench: {title}; {models}; "
                       f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s){reused}", "",
                       *lines, "", *cost]) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.with_suffix(".txt").write_text(text)
-    path.with_suffix(".json").write_text(json.dumps({"config": spec, "runs": results, **summary}, indent=1) + "\n")
+    report = {"config": spec, "digests": digests, "runs": results, **summary}
+    path.with_suffix(".json").write_text(json.dumps(report, indent=1) + "\n")
     plot(path.with_suffix(".png"), summary["table"], list(cfg.methods), title)
     return text

@@ -276,20 +276,24 @@ def shipped_models() -> list[str]:
     return sorted(p.name[:-3] for p in resources.files("cprm.models").iterdir() if p.name.endswith(".pt"))
 
 
-def load_model(name_or_path: str | Path, device: str = "cpu", precision: str = "auto",
-               runtime: str = "auto") -> CriticalityModel:
-    """A shipped model by name, or a checkpoint file; weights are loaded without pickle."""
+def read_model_file(name_or_path: str | Path) -> tuple[str, bytes]:
+    """A model's source (for messages) and its file's bytes: a shipped name or a path."""
     path = Path(name_or_path)
     if path.suffix == ".pt" or path.exists():
         if not path.is_file():
             raise CprmInputError(f"{path}: model file not found")
-        source, blob = str(path), path.read_bytes()
-    else:
-        entry = resources.files("cprm.models") / f"{name_or_path}.pt"
-        if not entry.is_file():
-            names = ", ".join(shipped_models()) or "none"
-            raise CprmInputError(f"unknown model {str(name_or_path)!r}; shipped models: {names}")
-        source, blob = f"shipped model {name_or_path}", entry.read_bytes()
+        return str(path), path.read_bytes()
+    entry = resources.files("cprm.models") / f"{name_or_path}.pt"
+    if not entry.is_file():
+        names = ", ".join(shipped_models()) or "none"
+        raise CprmInputError(f"unknown model {str(name_or_path)!r}; shipped models: {names}")
+    return f"shipped model {name_or_path}", entry.read_bytes()
+
+
+def load_model(name_or_path: str | Path, device: str = "cpu", precision: str = "auto",
+               runtime: str = "auto") -> CriticalityModel:
+    """A shipped model by name, or a checkpoint file; weights are loaded without pickle."""
+    source, blob = read_model_file(name_or_path)
     if not blob.startswith(b"PK\x03\x04"):  # torch.save writes a zip archive
         raise CprmInputError(f"{source}: not a cprm model checkpoint (not a PyTorch checkpoint file)")
     try:
