@@ -5,7 +5,8 @@ uniform PRM-RL on a real SLAM map never trained on, tb3_office_raw.
 Two parts:
 
 1. success and cost against computation time over ``--problems`` problems, as
-   bench_critical_prm_rl.py measures them (see :mod:`cprm.bench.floors`);
+   bench_critical_prm_rl.py measures them (see :mod:`cprm.bench.floors`; paths
+   executed 5 times each; ``--resume`` reuses matching runs);
 2. the paper's execution comparison: the same ``--pairs`` long-range problems planned on
    one uniform and one critical roadmap, each path executed ``--executions`` times (see
    :mod:`cprm.bench.execution`).
@@ -31,26 +32,33 @@ def main() -> None:
     parser.add_argument("--model", default="office-prmrl-physical-compact")
     parser.add_argument("--problems", type=int, default=50)
     parser.add_argument("--min-distance", type=float, default=6.0)
+    parser.add_argument("--methods", default="prm-rl,prm-rl-range,critical-prm-rl")
     parser.add_argument("--ns", default="100,200,300")
     parser.add_argument("--uniform-ns", default="400,600", help="Extra budgets for prm-rl only.")
+    parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
+    parser.add_argument("--uniform", default="prm-rl", help="The execution comparison's uniform rule (or prm-rl-range).")
     parser.add_argument("--uniform-n", type=int, default=200, help="The execution comparison's uniform roadmap.")
     parser.add_argument("--critical-n", type=int, default=200, help="The execution comparison's critical roadmap.")
     parser.add_argument("--pairs", type=int, default=6)
     parser.add_argument("--executions", type=int, default=20)
     parser.add_argument("--skip-curves", action="store_true", help="Run only the execution comparison.")
+    parser.add_argument("--skip-execution", action="store_true", help="Run only the curves.")
     parser.add_argument("--out", default="benchmarks/results/physical-analogue")
     a = parser.parse_args()
     if not a.skip_curves:
         cfg = FloorBenchConfig(problems=a.problems, min_distance=a.min_distance,
-                               ns=tuple(int(n) for n in a.ns.split(",")), methods=("prm-rl", "critical-prm-rl"),
+                               ns=tuple(int(n) for n in a.ns.split(",")), methods=tuple(a.methods.split(",")),
                                model=a.model, executions=5, workers=a.workers,
-                               uniform_ns=tuple(int(n) for n in a.uniform_ns.split(",") if n), map=a.map)
+                               uniform_ns=tuple(int(n) for n in a.uniform_ns.split(",") if n),
+                               range_ns=tuple(int(n) for n in a.range_ns.split(",") if n), map=a.map)
         print(run_floor_bench(cfg, a.out, resume=a.resume))
-    comparison = ExecutionComparisonConfig(map=a.map, uniform_n=a.uniform_n, critical_n=a.critical_n, pairs=a.pairs,
-                                           min_distance=a.min_distance, executions=a.executions, model=a.model)
-    print(run_execution_comparison(comparison, f"{a.out}-execution"))
+    if not a.skip_execution:  # always run afresh (one build of each roadmap)
+        comparison = ExecutionComparisonConfig(map=a.map, uniform=a.uniform, uniform_n=a.uniform_n,
+                                               critical_n=a.critical_n, pairs=a.pairs, min_distance=a.min_distance,
+                                               executions=a.executions, model=a.model)
+        print(run_execution_comparison(comparison, f"{a.out}-execution"))
 
 
 if __name__ == "__main__":

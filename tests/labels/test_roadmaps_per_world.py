@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from cli_runner import run
 from cprm.errors import CprmInputError
 from cprm.labels.job import LabelJob, world_seeds
 from cprm.labels.run import run_label_job
@@ -79,3 +80,14 @@ def test_a_many_roadmap_dataset_labels_reads_back_and_trains_by_world(tmp_path: 
     np.testing.assert_array_equal(data.entry_world, [0, 0, 1, 1, 2, 2])
     _, report = train_model(preset, data, progress=False)
     assert (report.train_worlds, report.val_worlds) == (2, 1)
+
+
+def test_the_label_command_draws_several_roadmaps_per_world(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "d"
+    code, stdout, err = run(["label", "--worlds", "2", "--roadmaps-per-world", "2", "--n", "60", "--workers", "1",
+                             "--out", str(out)], capsys)
+    assert code == 0, err
+    assert "4 roadmaps labelled" in stdout
+    assert load_labelled_world(out, 1).world_seed == load_labelled_world(out, 0).world_seed
+    code, _, err = run(["label", "--roadmaps-per-world", "0", "--out", str(tmp_path / "e")], capsys)
+    assert code != 0 and "--roadmaps-per-world must be >= 1, got 0" in err and not (tmp_path / "e").exists()

@@ -15,6 +15,7 @@ from cprm.labels.run import run_label_job
 from cprm.learning.features import compute_features, metric_grid, metric_inputs, symmetric_features, world_inputs
 from cprm.learning.networks import build_network
 from cprm.learning.preset import FeatureSpec, Preset, load_preset
+from cprm.learning.retrain import HELD_OUT_SEED
 from cprm.learning.training import load_labelled_states, train_model
 from cprm.worlds import generate_world
 from cprm.worlds.grid import GridWorld
@@ -91,9 +92,9 @@ def test_bad_cell_size_is_refused() -> None:
         FeatureSpec(kind="exact", cell_size=0.1).check()
 
 
-def conv_layers(name: str):
+def conv_layers(name: str, window: float = 10.0):
     p = load_preset(name)
-    assert p.features.cell_size * p.features.patch == pytest.approx(10.0)  # a 10 m window
+    assert p.features.cell_size * p.features.patch == pytest.approx(window)  # metres the image spans
     assert (p.planner.gamma, p.planner.lam) == (10.0, 15.0)
     net = build_network(p.network, p.features)
     convs = [(m.out_channels, m.kernel_size) for m in net.conv if isinstance(m, torch.nn.Conv2d)]
@@ -108,6 +109,20 @@ def test_office_presets_have_the_papers_network_and_a_compact_one() -> None:
     assert conv_layers("office-prmrl-compact") == compact == conv_layers("office-prmrl-sl")
     assert load_preset("office-prmrl-sl").dataset.local_planner == "straight"
     assert load_preset("office-prmrl-compact").dataset == load_preset("office-prmrl").dataset
+
+
+def test_physical_presets_have_the_appendix_image_network_and_data() -> None:
+    # 80 -> 73 -> pool 36 -> 29 -> 22; compact: 40 -> 37 -> pool 18 -> 15 -> pool 7 -> 4
+    assert conv_layers("office-prmrl-physical", 8.0) == ([(16, (8, 8)), (32, (8, 8)), (32, (8, 8))], [128, 128, 1],
+                                                         32 * 22 ** 2 + 2)
+    assert conv_layers("office-prmrl-physical-compact", 8.0) == ([(16, (4, 4)), (32, (4, 4)), (32, (4, 4))],
+                                                                 [128, 128, 1], 32 * 16 + 2)
+    for name in ("office-prmrl-physical", "office-prmrl-physical-compact"):
+        d = load_preset(name).dataset
+        # a few floors, unlike office-prmrl's and its held-out ones (seed 1), ~5k labels
+        assert d.seed not in (load_preset("office-prmrl").dataset.seed, HELD_OUT_SEED)
+        assert d.worlds == 3 and d.worlds * d.roadmaps_per_world * d.n == 5400
+    assert load_preset("office-prmrl-physical").dataset == load_preset("office-prmrl-physical-compact").dataset
 
 
 def test_a_floor_dataset_trains_end_to_end(tmp_path: Path) -> None:

@@ -93,21 +93,38 @@ def test_shipped_rod_models_rank_held_out_rod_poses(name: str, rod_worlds: list)
     assert untrained.auc < ours.auc - 0.08
 
 
+@pytest.fixture(scope="module")
+def fresh_floors(tmp_path_factory: pytest.TempPathFactory):
+    """Freshly labelled floors of the floor models' training distribution (seed 7), one
+    set per local planner, labelled once for every model that uses it."""
+    made: dict[tuple[str, int], list] = {}
+
+    def get(params: dict, planner: str, n: int) -> list:
+        if (planner, n) not in made:
+            out = tmp_path_factory.mktemp(f"floors-{planner}") / "data"
+            job = LabelJob(family="office", params=params, worlds=2, n=n, seed=7, shard_size=1, local_planner=planner)
+            run_label_job(job, out, workers=1, progress=False)
+            made[planner, n] = held_out_worlds(out)
+        return made[planner, n]
+
+    return get
+
+
 @pytest.mark.parametrize(("name", "planner", "n"), [("office-prmrl-compact", "policy", 60),
+                                                     ("office-prmrl-physical-compact", "policy", 60),
                                                      ("office-prmrl-sl", "straight", 200)])
-def test_shipped_floor_models_rank_held_out_floor_states(name: str, planner: str, n: int, tmp_path: Path) -> None:
-    """Floor models on freshly labelled floors of their training distribution (seed 7;
-    the policy-labelled one at 60 nodes, a quarter of training's 200, to keep the test's
+def test_shipped_floor_models_rank_held_out_floor_states(name: str, planner: str, n: int, fresh_floors) -> None:
+    """Floor models on freshly labelled floors of their training distribution (the
+    policy-labelled ones at 60 nodes, a quarter of training's 200, to keep the test's
     rollouts short). Most roadmap nodes carry some betweenness (77% on the policy
-    labels), so AUC and Spearman ρ are the sharp tests: on their 4-floor held-out sets
-    of `cprm train-default` the models score AUC 0.87 (compact) and 0.81 (SL), ρ 0.65
-    and 0.59, against about 0.5 and 0 for a random ranking."""
+    labels), so AUC and Spearman ρ are the sharp tests: on their held-out sets of `cprm
+    train-default` the models score AUC 0.87 (compact), 0.88 (physical) and 0.81 (SL),
+    ρ 0.65, 0.55 and 0.59, against about 0.5 and 0 for a random ranking."""
     model = load_model(name)
     assert model.spec.cell_size == 0.2 and model.preset.dataset.local_planner == planner
     d = model.preset.dataset
-    job = LabelJob(family=d.family, params=d.params, worlds=2, n=n, seed=7, shard_size=1, local_planner=planner)
-    run_label_job(job, tmp_path / "data", workers=1, progress=False)
-    worlds = held_out_worlds(tmp_path / "data")
+    assert d.family == "office"
+    worlds = fresh_floors(d.params, planner, n)
     ours, nearest, rand = evaluate(model, worlds)
     assert ours.auc > max(rand.auc, nearest.auc) + 0.1
     assert ours.spearman > max(rand.spearman, nearest.spearman) + 0.2

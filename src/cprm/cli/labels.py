@@ -85,7 +85,8 @@ def label(family: str, params: tuple[str, ...], worlds: int, world_files: str | 
     report = run_label_job(job, out, executor=executor, workers=workers, ray_address=ray_address)
     click.echo(
         f"{out}: {plural(report.shards_written, 'shard')} written, {report.shards_skipped} already done, "
-        f"{plural(report.worlds_labelled, 'world')} labelled in {report.seconds:.1f} s"
+        f"{plural(report.worlds_labelled, 'world' if job.roadmaps_per_world == 1 else 'roadmap')} labelled "
+        f"in {report.seconds:.1f} s"
     )
 
 
