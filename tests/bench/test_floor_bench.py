@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cprm.bench.floors import FloorBenchConfig, problems, run_floor_bench, summarise, time_to
+from cprm.bench.floors import FloorBenchConfig, make_planner, problems, run_floor_bench, summarise, time_to
 from cprm.errors import CprmInputError
 from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import Preset
@@ -33,6 +33,8 @@ def test_problems_are_far_apart_and_repeatable():
 def test_bad_config_is_refused():
     with pytest.raises(CprmInputError, match="unknown method 'rrt'"):
         FloorBenchConfig(methods=("rrt",))
+    with pytest.raises(CprmInputError, match="method critical-prm-rl needs a criticality model"):
+        make_planner("critical-prm-rl", None, None, None, 100, 0)
 
 
 def test_a_tiny_comparison_runs_end_to_end(tmp_path):

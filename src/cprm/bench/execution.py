@@ -54,25 +54,13 @@ class ExecutionComparisonConfig:
         map_path(self.map)
 
 
-def _planner(kind: str, cfg: ExecutionComparisonConfig, world: Any, policy: Any, floors: Any) -> Any:
-    from cprm.learning.model import load_model
-    from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig, floor_radius
-    from cprm.planners.prm_rl import PRMRL, PRMRLConfig
-
-    if kind in UNIFORM:
-        radius = floor_radius(floors, cfg.uniform_n, PRMRLConfig.max_edge_length) if kind == "prm-rl" else None
-        return PRMRL(world, policy, PRMRLConfig(n=cfg.uniform_n, seed=cfg.seed, radius=radius), floors)
-    return CriticalPRMRL(world, policy, load_model(cfg.model), CriticalPRMRLConfig(n=cfg.critical_n, seed=cfg.seed),
-                         floors)
-
-
 def compare_executions(cfg: ExecutionComparisonConfig) -> dict[str, Any]:
     """Build both roadmaps, plan every pair on each and execute each path; the report
     (JSON-ready, traces included for the figure)."""
     import torch
     from threadpoolctl import threadpool_limits
 
-    from cprm.bench.floors import floor, problems
+    from cprm.bench.floors import floor, make_planner, problems
     from cprm.nav.floors import FloorSet
     from cprm.nav.policy import load_policy
     from cprm.nav.rollout import execute_path
@@ -87,7 +75,8 @@ def compare_executions(cfg: ExecutionComparisonConfig) -> dict[str, Any]:
     report: dict[str, Any] = {"config": asdict(cfg), "kinds": kinds, "pairs": pairs.tolist(), "roadmaps": {}}
     with threadpool_limits(1):
         for k, kind in enumerate(kinds):
-            planner = _planner(kind, cfg, world, policy, floors)
+            n = cfg.uniform_n if kind in UNIFORM else cfg.critical_n
+            planner = make_planner(kind, world, policy, floors, n, cfg.seed, cfg.model)
             planner.build()
             build_s = planner.build_.timings["build"]  # as the floor bench counts it
             runs = []

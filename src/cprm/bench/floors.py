@@ -107,7 +107,12 @@ class FloorBenchConfig:
 
     @property
     def floor_name(self) -> str:
-        return f"map {self.map}" if self.map is not None else f"office seed {self.floor_seed}"
+        return floor_name(self.floor_seed, self.map)
+
+
+def floor_name(seed: int, map_name: str | None = None) -> str:
+    """How reports and errors name the bench's floor."""
+    return f"map {map_name}" if map_name is not None else f"office seed {seed}"
 
 
 def floor(seed: int, map_name: str | None = None) -> GridWorld:
@@ -134,10 +139,27 @@ def problems(seed: int, count: int, min_distance: float, map_name: str | None = 
     a = cells[rng.integers(len(cells), size=(100 * count, 2))]
     far = np.flatnonzero(np.linalg.norm(a[:, 0] - a[:, 1], axis=1) >= min_distance)
     if len(far) < count:
-        name = f"map {map_name}" if map_name is not None else f"office seed {seed}"
-        raise CprmInputError(f"{name}: too few start/goal pairs {min_distance:g} m apart in its largest "
+        raise CprmInputError(f"{floor_name(seed, map_name)}: too few start/goal pairs {min_distance:g} m apart in its largest "
                              "region; lower min_distance", field="min_distance")
     return a[far[:count]]
+
+
+def make_planner(method: str, world: GridWorld, policy: Any, floors: Any, n: int, seed: int,
+                 model: str | None = None) -> Any:
+    """One roadmap of a bench ``method`` (the rules in this module's docstring), unbuilt;
+    ``model`` names the criticality model of a learned method."""
+    from cprm.learning.model import load_model
+    from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig, floor_radius
+    from cprm.planners.prm_rl import PRMRL, PRMRLConfig
+
+    if method in UNIFORM:
+        radius = floor_radius(floors, n, PRMRLConfig.max_edge_length) if method == "prm-rl" else None
+        return PRMRL(world, policy, PRMRLConfig(n=n, seed=seed, radius=radius), floors)
+    if model is None:
+        raise CprmInputError(f"method {method} needs a criticality model", field="model")
+    local = method == "critical-local-prm-rl"
+    config = CriticalPRMRLConfig(n=n, seed=seed, critical_connection="radius" if local else "global")
+    return CriticalPRMRL(world, policy, load_model(model), config, floors)
 
 
 def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, Any]:
@@ -145,12 +167,10 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
     import torch
     from threadpoolctl import threadpool_limits
 
-    from cprm.learning.model import load_model
     from cprm.nav.floors import FloorSet
     from cprm.nav.policy import load_policy
     from cprm.nav.rollout import execute_path
-    from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig, floor_radius
-    from cprm.planners.prm_rl import PRMRL, PRMRLConfig
+    from cprm.planners.prm_rl import PRMRLConfig
 
     torch.set_num_threads(1)
     world = floor(args["floor_seed"], args["map"])
@@ -158,15 +178,8 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
     pairs = problems(args["floor_seed"], args["problems"], args["min_distance"], args["map"])
     with threadpool_limits(1):
         floors = FloorSet([world], policy.config.robot.radius, PRMRLConfig.node_margin)
-        planner: PRMRL
-        if method in UNIFORM:
-            radius = floor_radius(floors, n, PRMRLConfig.max_edge_length) if method == "prm-rl" else None
-            planner = PRMRL(world, policy, PRMRLConfig(n=n, seed=seed, radius=radius), floors)
-        else:
-            model = load_model(args["sl_model"] if method.endswith("-sl") else args["model"])
-            local = method == "critical-local-prm-rl"
-            config = CriticalPRMRLConfig(n=n, seed=seed, critical_connection="radius" if local else "global")
-            planner = CriticalPRMRL(world, policy, model, config, floors)
+        model = args["sl_model"] if method.endswith("-sl") else args["model"]
+        planner = make_planner(method, world, policy, floors, n, seed, model)
         planner.build()
         assert planner.build_ is not None and planner.roadmap_ is not None
         build_s = planner.build_.timings["build"]

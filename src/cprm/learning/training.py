@@ -173,6 +173,7 @@ def train_model(
     load_at_start = load_average()
     entry_world = data.entry_world if data.entry_world is not None else np.arange(data.inputs.n_worlds)
     train_e, _ = split_by_world(entry_world, cfg.val_fraction, rng)
+    n_train_worlds = len(np.unique(entry_world[train_e]))
     in_train = np.isin(data.world, train_e)
     critical = data.scores > 0
     tr_crit = np.flatnonzero(in_train & critical)
@@ -233,8 +234,8 @@ def train_model(
         best_val_loss=best_loss,
         history=history,
         wall_s=time.perf_counter() - t_start,
-        train_worlds=len(np.unique(entry_world[train_e])),
-        val_worlds=len(np.unique(entry_world)) - len(np.unique(entry_world[train_e])),
+        train_worlds=n_train_worlds,
+        val_worlds=len(np.unique(entry_world)) - n_train_worlds,
         train_critical=len(tr_crit),
         val_critical=len(va_crit),
     )
