@@ -5,6 +5,7 @@ Writes benchmarks/results/critical-prm-rl.{txt,json,png}.
 
 Run: .venv/bin/python benchmarks/bench_critical_prm_rl.py [--ns 100,200,300,400] [--workers 2]
          [--uniform-ns 600,800,1200] [--methods prm-rl-range --range-ns 500] [--resume]
+         [--reuse benchmarks/results/prm-rl-seeds.json]
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ def main() -> None:
     parser.add_argument("--uniform-ns", default="", help="Extra budgets for prm-rl only, e.g. 600,800,1200.")
     parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
+    parser.add_argument("--reuse", default="", help="Comma-separated other reports (.json) whose matching runs count.")
     parser.add_argument("--out", default="benchmarks/results/critical-prm-rl")
     a = parser.parse_args()
     cfg = FloorBenchConfig(a.floor_seed, a.problems, a.min_distance, tuple(int(n) for n in a.ns.split(",")),
@@ -38,7 +40,7 @@ def main() -> None:
                            a.sl_model, a.executions, a.workers,
                            tuple(int(n) for n in a.uniform_ns.split(",") if n),
                            tuple(int(n) for n in a.range_ns.split(",") if n))
-    print(run_floor_bench(cfg, a.out, resume=a.resume))
+    print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
 
 
 if __name__ == "__main__":

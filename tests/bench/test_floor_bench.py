@@ -66,6 +66,19 @@ def test_resume_reuses_matching_runs_and_adds_uniform_budgets(tmp_path):
     assert "reused" not in run_floor_bench(other, tmp_path / "b", resume=True)
 
 
+def test_runs_of_other_reports_are_reused_into_a_new_one(tmp_path):
+    cfg = FloorBenchConfig(problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0)
+    run_floor_bench(cfg, tmp_path / "a")
+    first = json.loads((tmp_path / "a.json").read_text())["runs"][0]
+    more = FloorBenchConfig(problems=2, ns=(30,), seeds=(0, 1), methods=("prm-rl",), executions=0, min_distance=3.0)
+    text = run_floor_bench(more, tmp_path / "c", reuse=(tmp_path / "a.json",))
+    runs = json.loads((tmp_path / "c.json").read_text())["runs"]
+    assert [r["seed"] for r in runs] == [0, 1] and runs[0] == first and runs[1] != first
+    assert "1 runs reused from a" in text
+    with pytest.raises(CprmInputError, match="no such report to reuse runs from"):
+        run_floor_bench(more, tmp_path / "c", reuse=(tmp_path / "missing.json",))
+
+
 def fake_run(method: str, n: int, build_s: float, solved: int) -> dict:
     probs = [{"success": k < solved, "cost": 10.0 if k < solved else None, "query_s": 0.0, "executed": None}
              for k in range(10)]

@@ -52,6 +52,7 @@ def test_edge_is_kept_exactly_when_every_trial_succeeds(monkeypatch):
     np.testing.assert_array_equal(t.successes, [20, 19, 0, 20])
     np.testing.assert_array_equal(t.kept(20), [True, False, False, True])
     np.testing.assert_allclose(t.mean_length[[0, 1, 3]], 2.0)
+    np.testing.assert_array_equal(t.collisions, [0, 1, 20, 0])  # every failure here collided
 
 
 def test_straight_line_policy_keeps_the_edges_that_miss_the_pillar():
@@ -175,6 +176,7 @@ def test_stopping_early_keeps_the_same_edges_for_fewer_robot_steps():
     assert 0 < full.kept(5).sum() < 60
     np.testing.assert_array_equal(early.kept(5), full.kept(5))
     np.testing.assert_array_equal(full.successes % 5, 0)  # each pair's trials agree
+    assert np.all(full.successes + full.collisions <= 5) and full.collisions.sum() > 0
     assert early.robot_steps < full.robot_steps
 
 

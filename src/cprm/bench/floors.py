@@ -329,17 +329,25 @@ def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str]) -> dict
     return {(r["method"], r["n"], r["seed"]): r for r in old.get("runs", [])}
 
 
-def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False) -> str:
+def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False,
+                    reuse: tuple[str | Path, ...] = ()) -> str:
     """Run the comparison, write ``out`` + ``.txt``/``.json``/``.png``; return the report text.
     ``resume`` reuses the runs of an earlier report there made with the same floor,
-    problems and models, and runs only the missing (method, n, seed)."""
+    problems and models, and runs only the missing (method, n, seed); ``reuse`` names
+    other reports (``.json``) whose runs count by the same rule (``out``'s win)."""
     spec = asdict(cfg)
     path = Path(out)
     extra = {"prm-rl": cfg.uniform_ns, "prm-rl-range": cfg.range_ns}
     budgets = {m: sorted(set(cfg.ns) | set(extra.get(m, ()))) for m in cfg.methods}
     tasks = [(m, n, s) for m in cfg.methods for n in budgets[m] for s in cfg.seeds]
     digests = cfg.digests()
-    done = _reusable(path.with_suffix(".json"), spec, digests) if resume else {}
+    done: dict[tuple[str, int, int], dict[str, Any]] = {}
+    for other in reuse:
+        if not Path(other).exists():
+            raise CprmInputError(f"{other}: no such report to reuse runs from", field="reuse")
+        done.update(_reusable(Path(other), spec, digests))
+    if resume:
+        done.update(_reusable(path.with_suffix(".json"), spec, digests))
     todo = [t for t in tasks if t not in done]
     t0 = time.perf_counter()
     if cfg.workers == 1 or len(todo) <= 1:
@@ -358,7 +366,8 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     title = (f"{where}, {cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
     lines, summary = summarise(results, list(cfg.methods))
     cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
-    reused = f", {len(tasks) - len(todo)} runs reused from the previous report" if len(todo) < len(tasks) else ""
+    sources = " and ".join([*(str(Path(r).with_suffix("").name) for r in reuse), *(["the previous report"] if resume else [])])
+    reused = f", {len(tasks) - len(todo)} runs reused from {sources}" if len(todo) < len(tasks) else ""
     models = f"models {' / '.join(cfg.models)}" if cfg.models else "no model"
     text = "\n".join([f"Critical PRM-RL bench: {title}; {models}; "
                       f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s){reused}", "",

@@ -113,6 +113,9 @@ class EdgeTest:
     seconds: float
     #: Rollouts started (fewer than pairs × trials when failing pairs stop early).
     rollouts: int = 0
+    #: Per pair, the trials that ended in a collision (the other failures timed out or,
+    #: with early stopping, were not run); ``None`` where the rule has no rollouts.
+    collisions: NDArray[np.int64] | None = None
 
     def kept(self, trials: int) -> NDArray[np.bool_]:
         return self.successes == trials
@@ -143,29 +146,30 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
     jit = np.broadcast_to(np.asarray(jitter, dtype=bool), (m,))
     started = m * trials
     if not stop_early or not 1 <= screen < trials:
-        ok, length, steps = _trials(policy, floors, floor, a, b, trials, rng, config, head, jit, stop_early)
+        ok, length, hit, steps = _trials(policy, floors, floor, a, b, trials, rng, config, head, jit, stop_early)
     else:
-        ok1, len1, steps = _trials(policy, floors, floor, a, b, screen, rng, config, head, jit, True)
-        ok, length = ok1.copy(), len1.copy()
+        ok1, len1, hit1, steps = _trials(policy, floors, floor, a, b, screen, rng, config, head, jit, True)
+        ok, length, hit = ok1.copy(), len1.copy(), hit1.copy()
         live = np.flatnonzero(ok1 == screen)
-        ok2, len2, steps2 = _trials(policy, floors, floor, a[live], b[live], trials - screen, rng, config,
-                                    None if head is None else head[live], jit[live], True)
+        ok2, len2, hit2, steps2 = _trials(policy, floors, floor, a[live], b[live], trials - screen, rng, config,
+                                          None if head is None else head[live], jit[live], True)
         ok[live] += ok2
         length[live] += len2
+        hit[live] += hit2
         steps += steps2
         started = m * screen + len(live) * (trials - screen)
     mean = np.where(ok > 0, length / np.maximum(ok, 1), np.inf)
-    return EdgeTest(ok, mean, steps, time.perf_counter() - t0, started)
+    return EdgeTest(ok, mean, steps, time.perf_counter() - t0, started, hit)
 
 
 def _trials(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: FloatArray, trials: int,
             rng: np.random.Generator, config: NavConfig, heading: FloatArray | None, jitter: NDArray[np.bool_],
-            stop_early: bool) -> tuple[NDArray[np.int64], FloatArray, int]:
+            stop_early: bool) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], int]:
     """``trials`` rollouts of every pair in one batch: successes, summed driven length of
-    the successful ones, and robot-steps."""
+    the successful ones, collisions, and robot-steps."""
     m = len(a)
     if m == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0), 0
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0, dtype=np.int64), 0
     rep_a = np.repeat(a, trials, axis=0)
     rep_b = np.repeat(b, trials, axis=0)
     h = rng.uniform(-np.pi, np.pi, m * trials)
@@ -181,7 +185,8 @@ def _trials(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: F
     res = rollout(policy, floors, floor, np.column_stack([rep_a, h]), rep_b, rng, config, group=group)
     ok = res.reached.reshape(m, trials)
     length = np.where(ok, res.length.reshape(m, trials), 0.0).sum(axis=1)
-    return ok.sum(axis=1).astype(np.int64), length, int(res.steps.sum())
+    hit = res.collided.reshape(m, trials).sum(axis=1).astype(np.int64)
+    return ok.sum(axis=1).astype(np.int64), length, hit, int(res.steps.sum())
 
 
 class FloorPRM:
