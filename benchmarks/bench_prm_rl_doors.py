@@ -10,13 +10,15 @@ measures the cause in two parts:
    Pairs whose segment passes through one of the floor's doors are reported apart
    from the others, per length bin: how many, the share kept (20 of 20), and the
    per-trial arrival and collision rates. A door edge shorter than r_n's value at
-   large n is what an r_n roadmap must rely on to leave a room.
+   large n is what an r_n roadmap must rely on to leave a room. Then the short door
+   pairs again, from the node itself with a uniform heading, facing the goal and
+   facing away: whether the start heading is what fails them.
 2. **Roadmaps** (``--roadmaps``): the r_n roadmap of each n, as the bench builds it.
    Its strongly connected components, and how many of the floor's doors are crossed
    by a kept edge in both directions; a door no edge crosses splits the roadmap.
 
 Run: .venv/bin/python benchmarks/bench_prm_rl_doors.py [--nodes 1200] [--pairs 4000]
-     [--roadmaps 400,1200] [--seed 0]
+     [--roadmaps 400,1200] [--seed 0]   (--pairs 0 --roadmaps 2400: one more roadmap row)
 """
 
 from __future__ import annotations
@@ -82,6 +84,19 @@ def edge_table(policy, world, floors: FloorSet, nodes: int, pairs: int, seed: in
             cells += [int(m.sum()), f"{np.mean(test.successes[m] == trials):.0%}",
                       f"{test.successes[m].mean() / trials:.0%}", f"{test.collisions[m].mean() / trials:.0%}"]
         print(f"| {lo:g}–{hi:g} | " + " | ".join(str(c) for c in cells) + " |")
+    # does the start heading explain the short door failures? the same pairs, from the node itself
+    short = np.flatnonzero(door & (length < 2.5))
+    toward = np.arctan2(b[short, 1] - a[short, 1], b[short, 0] - a[short, 0])
+    print(f"\nDoor pairs under 2.5 m ({len(short)}), {trials} trials each from the node itself, by start heading:")
+    print("| start heading | kept | arrived | collided |")
+    print("|---|---:|---:|---:|")
+    for name, heading in (("uniform", np.full(len(short), np.nan)), ("towards the goal", toward),
+                          ("away from the goal", toward + np.pi)):
+        t = verify_edges(policy, floors, 0, a[short], b[short], trials, rng, policy.config, heading, jitter=False,
+                         stop_early=False)
+        assert t.collisions is not None
+        print(f"| {name} | {np.mean(t.successes == trials):.0%} | {t.successes.mean() / trials:.0%} | "
+              f"{t.collisions.mean() / trials:.0%} |")
 
 
 def roadmap_table(policy, world, floors: FloorSet, ns: list[int], seed: int) -> None:
@@ -110,7 +125,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policy", default="office-ppo")
     parser.add_argument("--nodes", type=int, default=1200)
-    parser.add_argument("--pairs", type=int, default=4000)
+    parser.add_argument("--pairs", type=int, default=4000, help="0: skip the edge table.")
     parser.add_argument("--roadmaps", default="400,1200", help="Comma-separated n; empty: skip.")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
@@ -121,7 +136,8 @@ def main() -> None:
           f"policy {args.policy}, one core")
     with threadpool_limits(1):
         floors = FloorSet([world], policy.config.robot.radius, PRMRLConfig.node_margin)
-        edge_table(policy, world, floors, args.nodes, args.pairs, args.seed)
+        if args.pairs:
+            edge_table(policy, world, floors, args.nodes, args.pairs, args.seed)
         if args.roadmaps:
             roadmap_table(policy, world, floors, [int(n) for n in args.roadmaps.split(",")], args.seed)
 

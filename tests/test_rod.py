@@ -216,6 +216,25 @@ def test_planned_rod_path_is_free_by_fcl(wide_world: BoxWorld) -> None:
     assert not oracle.hits(poses).any()
 
 
+@pytest.mark.parametrize(("planner", "model"), [("hybrid", None), ("critical", "narrow3d-se3-local-compact"),
+                                              ("critical-local", "narrow3d-se3-local-compact"),
+                                              ("critical-exact", "narrow3d-se3-exact")])
+def test_learned_and_hybrid_rod_paths_are_free_by_fcl(wide_world: BoxWorld, planner: str, model: str | None) -> None:
+    """The bench's other roadmap planners, with the shipped SE(3) models: what they return
+    passes the same capsule oracle."""
+    from cprm.learning.model import load_model
+
+    checker = CollisionChecker.for_robot(wide_world, "rod")
+    q = wide_world.queries[0]
+    config = PRMConfig(n=1000 if planner == "hybrid" else 400, seed=0, query_connection="global")
+    result = make(planner, checker, config, load_model(model) if model else None).plan(q.start, q.goal)
+    assert result.success, planner
+    assert np.allclose(result.path[0], q.start) and np.allclose(result.path[-1], q.goal)
+    rod = checker.robot
+    oracle = CapsuleOracle(wide_world, rod.axis_half_length or 0.0, rod.capsule_radius or 0.0)
+    assert not oracle.hits(dense_poses(checker.space, result.path, checker.resolution / 10)).any()
+
+
 def test_oracle_catches_a_path_planned_for_a_thinner_rod(wide_world: BoxWorld) -> None:
     """Control: a rod planned with a checker that ignores its thickness (a bare segment
     of points) cuts corners the fcl capsule does not fit through."""
