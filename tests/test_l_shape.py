@@ -262,6 +262,31 @@ def _pick_pair(world: WallWorld, checker: CollisionChecker, rng: np.random.Gener
     return None
 
 
+def assert_free_by_polygons(world: WallWorld, checker: CollisionChecker, path: np.ndarray, start: np.ndarray,
+                            goal: np.ndarray, label: str) -> None:
+    """The path joins start and goal in different regions, every edge walked at a tenth
+    of the checker's resolution keeps the exact L polygon off the exact wall polygons,
+    and some pose has the L in a slot (shapely only)."""
+    space = checker.space
+    np.testing.assert_allclose(path[0], start, atol=1e-9)
+    np.testing.assert_allclose(path[-1], goal, atol=1e-9)
+    ends = world.region_of(path[[0, -1], :2])
+    assert ends[0] != ends[1], "start and goal lie in different regions: the path crosses a wall"
+    step = checker.resolution / 10
+    tree = shapely.STRtree(shapely.polygons(world.corners()))
+    poses = dense_poses(space, path, step)
+    # consecutive dense poses are close in the workspace too: no L point jumps far
+    outlines = checker.robot.world_outlines(space, poses)
+    assert np.linalg.norm(np.diff(outlines, axis=0), axis=2).max() <= 3 * step
+    hit = l_hits(world, checker.robot, space, poses, tree)
+    assert not hit.any(), f"{label}: the L meets a wall at pose {poses[np.argmax(hit)]}"
+    # and the path really went through a passage: some pose has the L inside a slot
+    near_slot = np.zeros(len(poses), dtype=bool)
+    for q in world.passages:
+        near_slot |= q.distance(poses[:, :2]) < L_ARM
+    assert near_slot.any()
+
+
 @pytest.mark.parametrize("label,seed,params", [
     ("wide gaps", 0, {"gap": 0.09}),
     ("wide varied", 1, {"gap": 0.085, "gap_max": 0.1, "wall": 0.02, "wall_max": 0.03}),
@@ -281,25 +306,26 @@ def test_planned_l_paths_are_free_by_exact_polygons(label: str, seed: int, param
     if not result.success:
         assert params is None, f"{label}: no path through a {params['gap']} gap with n=2500"
         pytest.skip(f"{label}: the uniform PRM found no path (narrow default gaps)")
-    path = np.asarray(result.path)
-    space = checker.space
-    np.testing.assert_allclose(path[0], start, atol=1e-9)
-    np.testing.assert_allclose(path[-1], goal, atol=1e-9)
-    ends = world.region_of(path[[0, -1], :2])
-    assert ends[0] != ends[1], "start and goal lie in different regions: the path crosses a wall"
-    step = checker.resolution / 10
-    tree = shapely.STRtree(shapely.polygons(world.corners()))
-    poses = dense_poses(space, path, step)
-    # consecutive dense poses are close in the workspace too: no L point jumps far
-    outlines = checker.robot.world_outlines(space, poses)
-    assert np.linalg.norm(np.diff(outlines, axis=0), axis=2).max() <= 3 * step
-    hit = l_hits(world, checker.robot, space, poses, tree)
-    assert not hit.any(), f"{label}: the L meets a wall at pose {poses[np.argmax(hit)]}"
-    # and the path really went through a passage: some pose has the L inside a slot
-    near_slot = np.zeros(len(poses), dtype=bool)
-    for q in world.passages:
-        near_slot |= q.distance(poses[:, :2]) < L_ARM
-    assert near_slot.any()
+    assert_free_by_polygons(world, checker, np.asarray(result.path), start, goal, label)
+
+
+@pytest.mark.parametrize(("planner", "model", "n"), [("hybrid", None, 2500),
+                                                   ("critical", "voronoi2d-se2-compact", 1000),
+                                                   ("critical-local", "voronoi2d-se2-compact", 1000),
+                                                   ("critical", "voronoi2d-se2", 500)])
+def test_learned_and_hybrid_l_paths_are_free_by_exact_polygons(planner: str, model: str | None, n: int) -> None:
+    """The bench's other roadmap planners, with the shipped SE(2) models (the paper's
+    network with fewer states: it costs about 0.65 ms a candidate): what they return
+    between adjacent regions of a wide-gap world passes the same polygon oracle."""
+    from cprm.learning.model import load_model
+
+    world = generate_world("voronoi2d", 0, {"gap": 0.09})
+    checker = CollisionChecker.for_robot(world, "l-shape")
+    start, goal = _pick_pair(world, checker, np.random.default_rng(0))
+    config = PRMConfig(n=n, seed=0, query_connection="global")
+    result = make(planner, checker, config, load_model(model) if model else None).plan(start, goal)
+    assert result.success, planner
+    assert_free_by_polygons(world, checker, np.asarray(result.path), start, goal, f"{planner} {model}")
 
 
 def test_the_oracle_catches_a_checker_that_forgets_an_arm() -> None:

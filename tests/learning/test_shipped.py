@@ -50,16 +50,27 @@ def test_shipped_model_beats_the_baselines(name: str, held_out: dict[str, Path])
     assert untrained.precision_at_k < FLOOR[name]
 
 
-def test_shipped_se2_model_ranks_held_out_l_robot_states(tmp_path: Path) -> None:
-    """voronoi2d-se2 on three freshly labelled worlds of its training distribution (seed 7,
-    smaller roadmaps than training's): there half the states are critical, so random
-    precision@k is near 0.5; the model scores about 0.65 and AUC 0.71 (untrained: 0.53)."""
-    model = load_model("voronoi2d-se2")
+@pytest.fixture(scope="module")
+def l_robot_worlds(tmp_path_factory: pytest.TempPathFactory) -> list:
+    """Three freshly labelled worlds of the SE(2) models' training distribution (seed 7,
+    smaller roadmaps than training's)."""
+    params = load_model("voronoi2d-se2").preset.dataset.params
+    assert params == load_model("voronoi2d-se2-compact").preset.dataset.params
+    job = LabelJob(family="voronoi2d", params=params, worlds=3, n=2000, roots=500, seed=7, robot="l-shape",
+                   shard_size=3)
+    folder = tmp_path_factory.mktemp("l-robot") / "data"
+    run_label_job(job, folder, workers=1, progress=False)
+    return held_out_worlds(folder)
+
+
+@pytest.mark.parametrize("name", ["voronoi2d-se2", "voronoi2d-se2-compact"])
+def test_shipped_se2_models_rank_held_out_l_robot_states(name: str, l_robot_worlds: list) -> None:
+    """On these worlds half the states are critical, so random precision@k is near 0.5;
+    both the paper's network and the compact MLP score about 0.65 and AUC 0.71
+    (untrained: 0.53)."""
+    model = load_model(name)
     assert model.robot == "l-shape" and model.spec.orientation == "se2"
-    job = LabelJob(family="voronoi2d", params=model.preset.dataset.params, worlds=3, n=2000, roots=500, seed=7,
-                   robot="l-shape", shard_size=3)
-    run_label_job(job, tmp_path / "data", workers=1, progress=False)
-    worlds = held_out_worlds(tmp_path / "data")
+    worlds = l_robot_worlds
     ours, nearest, rand = evaluate(model, worlds)
     assert ours.precision_at_k > max(nearest.precision_at_k, rand.precision_at_k) + 0.08
     assert ours.auc > rand.auc + 0.12
