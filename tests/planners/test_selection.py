@@ -100,12 +100,49 @@ def test_smoothing_moves_a_peak_out_of_a_slot_to_its_mouth() -> None:
     assert 0.33 < smooth.states[0, 0] < 0.4
 
 
-def test_field_selection_needs_a_position_only_space() -> None:
+class PosePeaksModel(Stub):
+    """A stand-in h_θ over SE(2) with known peaks ``(x, y, θ)``: log-criticality falls off
+    with position and with the wrapped heading difference; the first peak is the highest."""
+
+    peaks: np.ndarray
+
+    def predict(self, world, states, inputs=None, timings=None, log=False):  # type: ignore[override]
+        if timings is not None:
+            timings.update(features=0.0, network=0.0)
+        d = np.linalg.norm(states[:, None, :2] - self.peaks[None, :, :2], axis=2)
+        turn = np.abs(np.angle(np.exp(1j * (states[:, None, 2] - self.peaks[None, :, 2]))))
+        height = 10.0 - np.arange(len(self.peaks))
+        raw = np.max(height[None] - d / 0.01 - turn / 0.1, axis=1)
+        return raw if log else np.maximum(np.expm1(raw), 0.0)
+
+
+def test_se2_field_selection_finds_each_pose_peak_with_its_heading() -> None:
+    """Over position × heading: each peak is found within half a cell and half a heading
+    step, one of them across the heading seam at ±π, and each once (a heading's
+    neighbours at the same position do not count as peaks of their own)."""
     from cprm.spaces import SE2Space
 
-    model = _peaks_model([[0.5, 0.5]])
+    peaks = np.array([[0.205, 0.305, 0.3], [0.705, 0.805, -2.0], [0.505, 0.105, 3.1], [0.905, 0.505, 1.6]])
+    model = PosePeaksModel.untrained(load_preset("narrow2d-local"))
+    model.peaks = peaks
     checker = CollisionChecker(EMPTY, SE2Space())
-    with pytest.raises(CprmInputError, match="selection field needs a position-only"):
+    config = FieldConfig(smooth=1, pool=1.0, headings=16)
+    sel = select_field(model, checker, model.condition(EMPTY), 4, config, np.random.default_rng(0))
+    assert sel.predicted == 100 * 100 * 16
+    order = np.argsort(sel.states[:, 0] + 10 * sel.states[:, 1])
+    want = peaks[np.argsort(peaks[:, 0] + 10 * peaks[:, 1])]
+    np.testing.assert_allclose(sel.states[order, :2], want[:, :2], atol=0.0051)
+    turn = np.abs(np.angle(np.exp(1j * (sel.states[order, 2] - want[:, 2]))))
+    assert (turn <= np.pi / 16 + 1e-9).all(), turn
+
+
+def test_field_selection_needs_a_position_only_or_se2_space() -> None:
+    from cprm.spaces import SE3Space
+
+    world = BoxWorld(np.array([[0.0, 1], [0, 1], [0, 1]]), np.zeros((0, 3)), np.zeros((0, 3)))
+    model = _peaks_model([[0.5, 0.5]])
+    checker = CollisionChecker(world, SE3Space(world.bounds))
+    with pytest.raises(CprmInputError, match="selection field needs a position-only or SE.2. model"):
         select_field(model, checker, model.condition(EMPTY), 2, FieldConfig(), np.random.default_rng(0))
 
 

@@ -148,9 +148,12 @@ class FieldConfig:
     pool: float = 3.0
     #: Peaks closer than this (a fraction of the workspace's longest side) count once.
     separation: float = 0.03
+    #: SE(2) only: headings evaluated at each cell centre, evenly spaced over the circle
+    #: (the field is then over position × heading, periodic in heading).
+    headings: int = 16
 
     def __post_init__(self) -> None:
-        for name in ("stride", "smooth"):
+        for name in ("stride", "smooth", "headings"):
             value = getattr(self, name)
             if not is_int(value) or value < 1:
                 raise CprmInputError(f"field.{name} must be an integer >= 1, got {value!r}", field=f"field.{name}")

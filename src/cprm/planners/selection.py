@@ -19,6 +19,11 @@
     its whole side and its partner at the other mouth (the hand-placed oracle shows
     that such pairs bridge a passage). Separation makes a peak count once; the draw
     keeps the paper's rule among the peaks.
+
+    In SE(2) the field is over position × ``headings`` evenly spaced headings, periodic
+    in heading and smoothed over positions only: a state at a passage helps only with
+    a heading that lines the robot up with the gap, and a uniform candidate rarely
+    has both. Separation stays in position, so a peak takes its best heading.
 """
 
 from __future__ import annotations
@@ -143,31 +148,53 @@ def _cell_centres(bounds: tuple[float, ...], cells: int,
     return centres, flat, shape
 
 
+def _lattice(checker: CollisionChecker, centres: FloatArray, shape: tuple[int, ...],
+             headings: int) -> tuple[FloatArray, tuple[int, ...]]:
+    """The field's states: the cell centres themselves in a position-only space; in
+    SE(2), every centre at ``headings`` evenly spaced headings (position-major), with
+    the field's shape gaining a periodic heading axis."""
+    if checker.space.dim == checker.space.workspace_dim:
+        return np.asarray(centres), shape
+    theta = -np.pi + (np.arange(headings) + 0.5) * (2 * np.pi / headings)
+    states = np.column_stack([np.repeat(centres, headings, axis=0), np.tile(theta, len(centres))])
+    return states, (*shape, headings)
+
+
 def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: WorldInputs, k: int,
                  config: FieldConfig, rng: np.random.Generator) -> Selection:
     """The ``field`` selection (module docstring)."""
     timings = {"predict": 0.0, "features": 0.0, "network": 0.0}
     space = checker.space
-    if space.dim != space.workspace_dim:
-        raise CprmInputError(f"selection field needs a position-only model and space, not {space.name}; "
+    se2 = space.name == "SE2"
+    if space.dim != space.workspace_dim and not se2:
+        raise CprmInputError(f"selection field needs a position-only or SE(2) model and space, not {space.name}; "
                              "use selection proportional", field="selection")
     if k == 0:
         return Selection(np.zeros((0, space.dim)), np.zeros(0), 0, 0, 0, timings)
     spec = model.spec
     cells = spec.grid_cells if spec.kind == "local" else DEFAULT_FIELD_CELLS[spec.dim]
-    centres, index, shape = cell_centres(checker, cells, config.stride)
-    free = checker.check_states(centres)
-    value = np.zeros(len(centres))
-    t: dict[str, float] = {}
-    t0 = time.perf_counter()
-    value[free] = model.predict_cells(checker.world, inputs, tuple(a[free] for a in index), centres[free], t)
-    timings["predict"] += time.perf_counter() - t0
-    timings["features"] += t.get("features", 0.0)
-    timings["network"] += t.get("network", 0.0)
+    centres, index, cell_shape = cell_centres(checker, cells, config.stride)
+    states, shape = _lattice(checker, centres, cell_shape, config.headings)
+    free = checker.check_states(states)
+    value = np.zeros(len(states))
+    if se2:  # headings are part of the input: ask about each pose
+        value[free] = _predict(model, checker, inputs, states[free], timings, log=True)
+    else:  # positions only: the model cuts each cell's patch once
+        t: dict[str, float] = {}
+        t0 = time.perf_counter()
+        value[free] = model.predict_cells(checker.world, inputs, tuple(a[free] for a in index), centres[free], t)
+        timings["predict"] += time.perf_counter() - t0
+        timings["features"] += t.get("features", 0.0)
+        timings["network"] += t.get("network", 0.0)
     grid, open_ = value.reshape(shape), free.reshape(shape)
-    smooth = ndimage.uniform_filter(np.where(open_, grid, 0.0), size=config.smooth, mode="constant")
+    # Smoothing and peaks are over positions; in SE(2) the heading axis is periodic and
+    # not smoothed, so a peak keeps the heading that lines the robot up.
+    size = (config.smooth,) * len(cell_shape) + (1,) * (len(shape) - len(cell_shape))
+    edge = ("constant",) * len(cell_shape) + ("wrap",) * (len(shape) - len(cell_shape))
+    smooth = ndimage.uniform_filter(np.where(open_, grid, 0.0), size=size, mode=edge)
     smooth = np.where(open_, smooth, -np.inf)
-    peaks = np.flatnonzero(((smooth >= ndimage.maximum_filter(smooth, size=3, mode="nearest")) & open_).ravel())
+    near = ("nearest",) * len(cell_shape) + ("wrap",) * (len(shape) - len(cell_shape))
+    peaks = np.flatnonzero(((smooth >= ndimage.maximum_filter(smooth, size=3, mode=near)) & open_).ravel())
     if len(peaks) < k:  # too few distinct peaks: the best other free cells fill up
         rest = np.setdiff1d(np.flatnonzero(free), peaks)
         peaks = np.concatenate([peaks, rest[np.argsort(-smooth.ravel()[rest], kind="stable")]])
@@ -179,10 +206,10 @@ def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: Wor
     want = max(k, int(np.ceil(config.pool * k)))
     order = peaks[np.argsort(-flat[peaks], kind="stable")][: 4 * want]
     side = float((space.bounds[:, 1] - space.bounds[:, 0]).max())
-    pool = [int(order[i]) for i in _separated(centres[order], np.arange(len(order)), config.separation * side, want, space)]
+    pool = [int(order[i]) for i in _separated(states[order], np.arange(len(order)), config.separation * side, want, space)]
     if len(pool) < k:
         pool += [int(i) for i in order if int(i) not in pool][: k - len(pool)]
     pool_idx = np.asarray(pool, dtype=np.intp)
     scores = np.maximum(np.expm1(flat[pool_idx]), 0.0)
     chosen = pool_idx[draw_proportional(scores, k, rng)]
-    return Selection(centres[chosen], np.maximum(np.expm1(flat[chosen]), 0.0), int(free.sum()), 0, 0, timings)
+    return Selection(states[chosen], np.maximum(np.expm1(flat[chosen]), 0.0), int(free.sum()), 0, 0, timings)
