@@ -41,6 +41,7 @@ from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
 from cprm.learning.preset import FieldConfig
 from cprm.samplers import UniformSampler
+from cprm.spaces import SE2Space
 
 if TYPE_CHECKING:
     from cprm.learning.features import WorldInputs
@@ -148,12 +149,11 @@ def _cell_centres(bounds: tuple[float, ...], cells: int,
     return centres, flat, shape
 
 
-def _lattice(checker: CollisionChecker, centres: FloatArray, shape: tuple[int, ...],
-             headings: int) -> tuple[FloatArray, tuple[int, ...]]:
-    """The field's states: the cell centres themselves in a position-only space; in
-    SE(2), every centre at ``headings`` evenly spaced headings (position-major), with
-    the field's shape gaining a periodic heading axis."""
-    if checker.space.dim == checker.space.workspace_dim:
+def _lattice(centres: FloatArray, shape: tuple[int, ...], headings: int | None) -> tuple[FloatArray, tuple[int, ...]]:
+    """The field's states: the cell centres themselves (``headings=None``, a
+    position-only space); in SE(2), every centre at ``headings`` evenly spaced headings
+    (position-major), with the field's shape gaining a periodic heading axis."""
+    if headings is None:
         return np.asarray(centres), shape
     theta = -np.pi + (np.arange(headings) + 0.5) * (2 * np.pi / headings)
     states = np.column_stack([np.repeat(centres, headings, axis=0), np.tile(theta, len(centres))])
@@ -165,7 +165,7 @@ def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: Wor
     """The ``field`` selection (module docstring)."""
     timings = {"predict": 0.0, "features": 0.0, "network": 0.0}
     space = checker.space
-    se2 = space.name == "SE2"
+    se2 = isinstance(space, SE2Space)
     if space.dim != space.workspace_dim and not se2:
         raise CprmInputError(f"selection field needs a position-only or SE(2) model and space, not {space.name}; "
                              "use selection proportional", field="selection")
@@ -174,7 +174,7 @@ def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: Wor
     spec = model.spec
     cells = spec.grid_cells if spec.kind == "local" else DEFAULT_FIELD_CELLS[spec.dim]
     centres, index, cell_shape = cell_centres(checker, cells, config.stride)
-    states, shape = _lattice(checker, centres, cell_shape, config.headings)
+    states, shape = _lattice(centres, cell_shape, config.headings if se2 else None)
     free = checker.check_states(states)
     value = np.zeros(len(states))
     if se2:  # headings are part of the input: ask about each pose
