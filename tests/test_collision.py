@@ -167,6 +167,28 @@ def test_rigid_se2_body_matches_per_disc_reference(seed: int) -> None:
     np.testing.assert_array_equal(checker.check_states(x), expected)
 
 
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_reference_segment_test_changes_no_se2_motion_answer(seed: int) -> None:
+    """Among walls, SE(2) motions are first rejected by the segment their reference point
+    sweeps; the answers equal the raked sweep's alone, over short and long motions."""
+    rng = np.random.default_rng(seed)
+    world = generate_world("voronoi2d", int(rng.integers(0, 1000)))
+    checker = CollisionChecker.for_robot(world, "l-shape")
+    assert checker._reference_disc > 0
+    raked_only = CollisionChecker.for_robot(world, "l-shape")
+    raked_only._reference_disc = 0.0
+    x = checker.space.sample_uniform(4000, rng)
+    x = x[checker.check_states(x)][:400]
+    i, j = rng.integers(0, len(x), (2, 3000))
+    near = x[i] + rng.normal(0, 0.02, (len(i), 3)) * [1, 1, 10]  # short motions, some turning a lot
+    a, b = np.vstack([x[i], x[i]]), np.vstack([x[j], near])
+    got = checker.check_motions(a, b)
+    np.testing.assert_array_equal(got, raked_only.check_motions(a, b))
+    assert checker.stats.segment_tests > 0 and got.any() and not got.all()
+    assert checker.stats.motion_states_checked < raked_only.stats.motion_states_checked
+
+
 def test_se3_body_rotates_with_quaternion() -> None:
     world = BoxWorld(np.array([[0.0, 1]] * 3), [[0.6, 0.0, 0.0]], [[0.7, 1.0, 1.0]])
     rod = RigidBody(np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0]]), np.zeros(3), "rod")

@@ -17,6 +17,11 @@ How motions are checked (``CollisionConfig.sweep``)
     by the distance field's certified clearance (sphere tracing), which takes far fewer
     checks than a fixed step in open space and falls back to ``resolution`` steps near
     obstacles (see :meth:`CollisionChecker._trace_motions`).
+    Among walls, an SE(2) motion is first tested exactly along the straight segment its
+    reference point sweeps, with the largest disc about that point inside the body: a
+    segment that comes that close to a wall means a collision, so most long motions
+    that cross a wall are rejected by one test per wall before any pose is placed.
+    This changes no answer, only the cost.
 ``discrete``
     Bare states every ``resolution``, as OMPL's ``DiscreteMotionValidator`` (may clip
     obstacle corners thinner than a step).
@@ -172,6 +177,14 @@ class CollisionChecker:
         #: interpolated) in one compiled pass.
         self._rigid3 = (isinstance(self.world, BoxWorld) and isinstance(self.space, SE3Space)
                         and len(self._groups) == 1 and self.world.n_boxes <= self.world.direct_test_max_boxes)
+        #: Radius of the largest disc about the body's reference point inside one of its
+        #: discs. That point moves along a straight segment (SE(2) interpolates x and y
+        #: linearly), so a motion whose segment passes within this radius of a wall
+        #: collides: one exact segment test rejects it before any pose is placed.
+        self._reference_disc = 0.0
+        if self._planar and self.sweep != "discrete":
+            inner = float(np.max(self.robot.radii - np.linalg.norm(self.robot.centers, axis=1)))
+            self._reference_disc = max(inner, 0.0) * (1 - 1e-9)  # never rejects what the sweep would accept
         self._traced = (self.sweep == "conservative" and isinstance(self.world, GridWorld)
                         and len(self.robot.radii) == 1 and not np.any(self.robot.centers)
                         and self.space.dim == self.space.workspace_dim)
@@ -290,6 +303,11 @@ class CollisionChecker:
         elif self._traced:
             self._trace_motions(a, b, lengths, alive)
         else:
+            if self._reference_disc > 0:
+                assert isinstance(self.world, WallWorld)
+                todo = np.flatnonzero(alive)
+                self.stats.segment_tests += todo.size
+                alive[todo] = ~self.world.segments_near(a[todo, :2], b[todo, :2], self._reference_disc)
             self._raked_motions(a, b, lengths, alive)
         self.stats.motions_invalid += int(m - alive.sum())
         return alive

@@ -254,6 +254,32 @@ def test_planar_bodies_collide_for_a_body_of_one_disc_at_the_origin() -> None:
     np.testing.assert_array_equal(got, world.spheres_collide(poses[:, :2], 0.02))
 
 
+# -- swept segments ------------------------------------------------------------------
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31), radius=st.sampled_from([0.0, 0.004, 0.0072, 0.03]))
+def test_segments_near_equals_shapely_distance(seed: int, radius: float) -> None:
+    """A disc swept along a segment meets a wall iff the segment's distance to the wall
+    union is at most the radius (shapely), for segments of any length and direction,
+    degenerate ones included."""
+    rng = np.random.default_rng(seed)
+    world = random_walls(rng, 25)
+    a = rng.uniform(-0.1, 1.1, (600, 2))
+    b = a + rng.normal(0.0, rng.choice([0.01, 0.1, 0.5]), (600, 2))
+    b[:20] = a[:20]  # points
+    b[20:40, 0] = a[20:40, 0]  # axis-parallel segments
+    got = world.segments_near(a, b, radius)
+    d = shapely.distance(wall_union(world), shapely.linestrings(np.stack([a, b], axis=1)))
+    d[:20] = shapely.distance(wall_union(world), shapely.points(a[:20]))
+    tie = np.abs(d - radius) < 1e-9
+    np.testing.assert_array_equal(got[~tie], (d <= radius)[~tie])
+    assert got.any() and not got.all()
+
+
+def test_segments_near_without_walls_is_false() -> None:
+    empty = WallWorld(UNIT, np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
+    assert not empty.segments_near(np.zeros((3, 2)), np.ones((3, 2)), 0.1).any()
+
+
 # -- grids -------------------------------------------------------------------------
 @pytest.mark.parametrize("shape,bounds", [(64, UNIT), ((80, 40), np.array([[0.0, 2.0], [1.0, 2.0]]))])
 def test_occupancy_and_rasterize_test_cell_centres(shape, bounds) -> None:

@@ -119,3 +119,72 @@ def planar_bodies_hit_walls(poses: np.ndarray, body: np.ndarray, radius: float, 
                 out[i] = True
                 break
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _point_segment_sq(px: float, py: float, ax: float, ay: float, dx: float, dy: float) -> float:
+    """Squared distance from ``p`` to the segment ``a -> a + d``."""
+    dd = dx * dx + dy * dy
+    t = 0.0 if dd == 0.0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, 0.0), 1.0)
+    ex = ax + t * dx - px
+    ey = ay + t * dy - py
+    return ex * ex + ey * ey
+
+
+@numba.njit(cache=True, nogil=True)
+def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, centers: np.ndarray, dirs: np.ndarray,
+                        half: np.ndarray) -> np.ndarray:
+    """``True`` where the segment ``a[i] -> b[i]`` passes within ``radius`` of a wall.
+
+    Exact: in a wall's frame the segment either crosses the rectangle (slab clipping)
+    or its distance is attained at one of its end points or at one of the rectangle's
+    corners, the closest points of two disjoint convex sets. A wall whose bounding
+    circle is out of reach is skipped after one point-to-segment distance.
+    """
+    m = a.shape[0]
+    out = np.zeros(m, dtype=np.bool_)
+    r2 = radius * radius
+    for i in range(m):
+        for j in range(centers.shape[0]):
+            ux = dirs[j, 0]
+            uy = dirs[j, 1]
+            hs = half[j, 0]
+            ht = half[j, 1]
+            # the segment in the wall's frame: p + t d, t in [0, 1]
+            ax = a[i, 0] - centers[j, 0]
+            ay = a[i, 1] - centers[j, 1]
+            bx = b[i, 0] - centers[j, 0]
+            by = b[i, 1] - centers[j, 1]
+            ps = ax * ux + ay * uy
+            pt = -ax * uy + ay * ux
+            ds = (bx * ux + by * uy) - ps
+            dt = (-bx * uy + by * ux) - pt
+            reach = np.sqrt(hs * hs + ht * ht) + radius
+            if _point_segment_sq(0.0, 0.0, ps, pt, ds, dt) > reach * reach:
+                continue
+            # slab clipping against [-hs, hs] x [-ht, ht]
+            lo = 0.0
+            hi = 1.0
+            for p0, d, h in ((ps, ds, hs), (pt, dt, ht)):
+                if d == 0.0:
+                    if abs(p0) > h:
+                        hi = -1.0
+                else:
+                    t0 = (-h - p0) / d
+                    t1 = (h - p0) / d
+                    lo = max(lo, min(t0, t1))
+                    hi = min(hi, max(t0, t1))
+            if lo <= hi:
+                out[i] = True
+                break
+            best = np.inf
+            for qs, qt in ((ps, pt), (ps + ds, pt + dt)):
+                gs = max(abs(qs) - hs, 0.0)
+                gt = max(abs(qt) - ht, 0.0)
+                best = min(best, gs * gs + gt * gt)
+            for cs, ct in ((hs, ht), (-hs, ht), (-hs, -ht), (hs, -ht)):
+                best = min(best, _point_segment_sq(cs, ct, ps, pt, ds, dt))
+            if best <= r2:
+                out[i] = True
+                break
+    return out

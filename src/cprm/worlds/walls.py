@@ -21,7 +21,7 @@ from cprm.errors import CprmInputError
 from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
 from cprm.worlds.box import Query
 from cprm.worlds.grid import GridWorld
-from cprm.worlds.wall_kernels import discs_hit_walls, planar_bodies_hit_walls, signed_distances
+from cprm.worlds.wall_kernels import discs_hit_walls, planar_bodies_hit_walls, segments_near_walls, signed_distances
 
 
 @dataclass
@@ -188,6 +188,15 @@ class WallWorld(World):
         return planar_bodies_hit_walls(np.ascontiguousarray(poses, dtype=np.float64), np.ascontiguousarray(body),
                                        float(radius), self.centers, self.dirs, self.half, self.bounds,
                                        self.bucket_cells, starts, walls)
+
+    def segments_near(self, a: FloatArray, b: FloatArray, radius: float) -> BoolArray:
+        """``True`` where a disc of ``radius`` swept along the segment ``a[i] -> b[i]``
+        meets a wall (exact; the bounds are not tested)."""
+        a = np.ascontiguousarray(np.asarray(a, dtype=np.float64).reshape(-1, 2))
+        b = np.ascontiguousarray(np.asarray(b, dtype=np.float64).reshape(-1, 2))
+        if self.n_walls == 0:
+            return np.zeros(len(a), dtype=bool)
+        return segments_near_walls(a, b, float(radius), self.centers, self.dirs, self.half)
 
     # -- grids ---------------------------------------------------------------------
     def occupancy(self, cells_per_axis: int | tuple[int, ...]) -> NDArray[np.bool_]:
