@@ -384,6 +384,10 @@ class CollisionChecker:
                     assert isinstance(self.world, BoxWorld)
                     ok = ~self.world.rigid_motions_collide(a_k, b_k, np.broadcast_to(t, shape), self.robot.centers,
                                                            float(self.robot.radii[0]) + self.sweep_margin)
+                elif self._planar:
+                    assert isinstance(self.world, WallWorld)
+                    ok = ~self.world.planar_motions_collide(a_k, b_k, t, self.robot.centers,
+                                                            float(self.robot.radii[0]) + self.sweep_margin)
                 else:
                     points = self.space.interpolate(a_k[:, None, :], b_k[:, None, :], t)
                     ok = np.asarray(self._valid(points.reshape(-1, points.shape[-1])).reshape(shape).all(axis=1))

@@ -254,6 +254,24 @@ def test_planar_bodies_collide_for_a_body_of_one_disc_at_the_origin() -> None:
     np.testing.assert_array_equal(got, world.spheres_collide(poses[:, :2], 0.02))
 
 
+@pytest.mark.parametrize("shared", [True, False])
+def test_planar_motions_collide_equals_interpolated_poses(shared: bool) -> None:
+    """The compiled motion pass against ``SE2Space.interpolate`` and the pose test, with
+    headings that cross the ±π seam and fractions shared by all motions or per motion."""
+    rng = np.random.default_rng(31 + shared)
+    world = generate_world("voronoi2d", 4)
+    space = SE2Space(world.bounds, 0.1)
+    body = RigidBody.l_shape()
+    a = np.column_stack([rng.uniform(0, 1, (800, 2)), rng.uniform(-math.pi, math.pi, 800)])
+    b = np.column_stack([a[:, :2] + rng.normal(0, 0.05, (800, 2)), rng.uniform(-math.pi, math.pi, 800)])
+    t = np.sort(rng.uniform(0, 1, (1 if shared else 800, 7)), axis=1)
+    got = world.planar_motions_collide(a, b, t, body.centers, 0.0115)
+    poses = space.interpolate(a[:, None, :], b[:, None, :], np.broadcast_to(t, (800, 7)))
+    ref = world.planar_bodies_collide(poses.reshape(-1, 3), body.centers, 0.0115).reshape(800, 7).any(axis=1)
+    np.testing.assert_array_equal(got, ref)
+    assert got.any() and not got.all()
+
+
 # -- swept segments ------------------------------------------------------------------
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**31), radius=st.sampled_from([0.0, 0.004, 0.0072, 0.03]))

@@ -80,6 +80,35 @@ def discs_hit_walls(points: np.ndarray, radius: float, centers: np.ndarray, dirs
 
 
 @numba.njit(cache=True, nogil=True)
+def _planar_body_hits(x0: float, y0: float, c: float, s: float, body: np.ndarray, radius: float,
+                      centers: np.ndarray, dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray, cells: int,
+                      starts: np.ndarray, walls: np.ndarray) -> bool:
+    """Whether the body's discs at position ``(x0, y0)``, heading ``(cos, sin) = (c, s)``,
+    meet a wall or leave ``bounds``; stops at the first disc that does."""
+    r2 = radius * radius
+    sx = cells / (bounds[0, 1] - bounds[0, 0])
+    sy = cells / (bounds[1, 1] - bounds[1, 0])
+    for b in range(body.shape[0]):
+        x = x0 + c * body[b, 0] - s * body[b, 1]
+        y = y0 + s * body[b, 0] + c * body[b, 1]
+        if (x < bounds[0, 0] + radius or x > bounds[0, 1] - radius
+                or y < bounds[1, 0] + radius or y > bounds[1, 1] - radius):
+            return True
+        cx = min(max(int((x - bounds[0, 0]) * sx), 0), cells - 1)
+        cy = min(max(int((y - bounds[1, 0]) * sy), 0), cells - 1)
+        cell = cx * cells + cy
+        for k in range(starts[cell], starts[cell + 1]):
+            j = walls[k]
+            dx = x - centers[j, 0]
+            dy = y - centers[j, 1]
+            gs = max(abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0], 0.0)
+            gt = max(abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1], 0.0)
+            if gs * gs + gt * gt <= r2:
+                return True
+    return False
+
+
+@numba.njit(cache=True, nogil=True)
 def planar_bodies_hit_walls(poses: np.ndarray, body: np.ndarray, radius: float, centers: np.ndarray,
                             dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray, cells: int,
                             starts: np.ndarray, walls: np.ndarray) -> np.ndarray:
@@ -89,33 +118,33 @@ def planar_bodies_hit_walls(poses: np.ndarray, body: np.ndarray, radius: float, 
     per disc."""
     n = poses.shape[0]
     out = np.zeros(n, dtype=np.bool_)
-    r2 = radius * radius
-    sx = cells / (bounds[0, 1] - bounds[0, 0])
-    sy = cells / (bounds[1, 1] - bounds[1, 0])
     for i in range(n):
-        c = np.cos(poses[i, 2])
-        s = np.sin(poses[i, 2])
-        for b in range(body.shape[0]):
-            x = poses[i, 0] + c * body[b, 0] - s * body[b, 1]
-            y = poses[i, 1] + s * body[b, 0] + c * body[b, 1]
-            if (x < bounds[0, 0] + radius or x > bounds[0, 1] - radius
-                    or y < bounds[1, 0] + radius or y > bounds[1, 1] - radius):
-                out[i] = True
-                break
-            cx = min(max(int((x - bounds[0, 0]) * sx), 0), cells - 1)
-            cy = min(max(int((y - bounds[1, 0]) * sy), 0), cells - 1)
-            cell = cx * cells + cy
-            hit = False
-            for k in range(starts[cell], starts[cell + 1]):
-                j = walls[k]
-                dx = x - centers[j, 0]
-                dy = y - centers[j, 1]
-                gs = max(abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0], 0.0)
-                gt = max(abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1], 0.0)
-                if gs * gs + gt * gt <= r2:
-                    hit = True
-                    break
-            if hit:
+        out[i] = _planar_body_hits(poses[i, 0], poses[i, 1], np.cos(poses[i, 2]), np.sin(poses[i, 2]), body, radius,
+                                   centers, dirs, half, bounds, cells, starts, walls)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def planar_motions_hit_walls(a: np.ndarray, b: np.ndarray, t: np.ndarray, body: np.ndarray, radius: float,
+                             centers: np.ndarray, dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray, cells: int,
+                             starts: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """``True`` where one of the poses at fractions ``t[M, K]`` (or ``t[1, K]``, shared)
+    of the SE(2) motion ``a[m] -> b[m]`` collides as in :func:`planar_bodies_hit_walls`.
+    Positions move linearly and the heading along the short arc, as
+    ``SE2Space.interpolate``; a motion stops at its first colliding pose."""
+    m = a.shape[0]
+    out = np.zeros(m, dtype=np.bool_)
+    shared = t.shape[0] == 1
+    for i in range(m):
+        dx = b[i, 0] - a[i, 0]
+        dy = b[i, 1] - a[i, 1]
+        dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        row = 0 if shared else i
+        for k in range(t.shape[1]):
+            f = t[row, k]
+            th = a[i, 2] + f * dth
+            if _planar_body_hits(a[i, 0] + f * dx, a[i, 1] + f * dy, np.cos(th), np.sin(th), body, radius,
+                                 centers, dirs, half, bounds, cells, starts, walls):
                 out[i] = True
                 break
     return out
@@ -133,19 +162,26 @@ def _point_segment_sq(px: float, py: float, ax: float, ay: float, dx: float, dy:
 
 @numba.njit(cache=True, nogil=True)
 def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, centers: np.ndarray, dirs: np.ndarray,
-                        half: np.ndarray) -> np.ndarray:
+                        half: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """``True`` where the segment ``a[i] -> b[i]`` passes within ``radius`` of a wall.
 
     Exact: in a wall's frame the segment either crosses the rectangle (slab clipping)
     or its distance is attained at one of its end points or at one of the rectangle's
-    corners, the closest points of two disjoint convex sets. A wall whose bounding
-    circle is out of reach is skipped after one point-to-segment distance.
+    corners, the closest points of two disjoint convex sets. A wall is skipped when its
+    axis-aligned box ``boxes[j] = (xmin, ymin, xmax, ymax)`` grown by ``radius`` misses
+    the segment's, or when its bounding circle is out of reach of the segment.
     """
     m = a.shape[0]
     out = np.zeros(m, dtype=np.bool_)
     r2 = radius * radius
     for i in range(m):
+        x_lo = min(a[i, 0], b[i, 0]) - radius
+        x_hi = max(a[i, 0], b[i, 0]) + radius
+        y_lo = min(a[i, 1], b[i, 1]) - radius
+        y_hi = max(a[i, 1], b[i, 1]) + radius
         for j in range(centers.shape[0]):
+            if boxes[j, 0] > x_hi or boxes[j, 2] < x_lo or boxes[j, 1] > y_hi or boxes[j, 3] < y_lo:
+                continue
             ux = dirs[j, 0]
             uy = dirs[j, 1]
             hs = half[j, 0]

@@ -21,7 +21,13 @@ from cprm.errors import CprmInputError
 from cprm.worlds.base import BoolArray, FloatArray, World, check_bounds
 from cprm.worlds.box import Query
 from cprm.worlds.grid import GridWorld
-from cprm.worlds.wall_kernels import discs_hit_walls, planar_bodies_hit_walls, segments_near_walls, signed_distances
+from cprm.worlds.wall_kernels import (
+    discs_hit_walls,
+    planar_bodies_hit_walls,
+    planar_motions_hit_walls,
+    segments_near_walls,
+    signed_distances,
+)
 
 
 @dataclass
@@ -107,6 +113,9 @@ class WallWorld(World):
             raise CprmInputError(f"wall {k} needs a finite centre and angle and positive half-sizes, got centre "
                                  f"{self.centers[k].tolist()}, angle {self.angles[k]}, half {self.half[k].tolist()}")
         self.dirs = np.ascontiguousarray(np.column_stack([np.cos(self.angles), np.sin(self.angles)]))
+        reach = np.abs(self.dirs) * self.half[:, :1] + np.abs(self.dirs[:, ::-1]) * self.half[:, 1:]
+        #: Each wall's axis-aligned bounding box, ``(xmin, ymin, xmax, ymax)``.
+        self.boxes = np.ascontiguousarray(np.hstack([self.centers - reach, self.centers + reach]))
         if self.sites is not None:
             self.sites = np.asarray(self.sites, dtype=np.float64).reshape(-1, 2)
         if self.links is not None:
@@ -189,6 +198,18 @@ class WallWorld(World):
                                        float(radius), self.centers, self.dirs, self.half, self.bounds,
                                        self.bucket_cells, starts, walls)
 
+    def planar_motions_collide(self, a: FloatArray, b: FloatArray, t: FloatArray, body: FloatArray,
+                               radius: float) -> BoolArray:
+        """``True`` where one of the SE(2) poses at fractions ``t[M, K]`` (or ``t[1, K]``)
+        of motion ``a[m] -> b[m]`` collides as in :meth:`planar_bodies_collide`, the
+        poses interpolated inside the compiled loop."""
+        starts, walls = self._bucket(radius)
+        return planar_motions_hit_walls(np.ascontiguousarray(a, dtype=np.float64),
+                                        np.ascontiguousarray(b, dtype=np.float64),
+                                        np.ascontiguousarray(t, dtype=np.float64), np.ascontiguousarray(body),
+                                        float(radius), self.centers, self.dirs, self.half, self.bounds,
+                                        self.bucket_cells, starts, walls)
+
     def segments_near(self, a: FloatArray, b: FloatArray, radius: float) -> BoolArray:
         """``True`` where a disc of ``radius`` swept along the segment ``a[i] -> b[i]``
         meets a wall (exact; the bounds are not tested)."""
@@ -196,7 +217,7 @@ class WallWorld(World):
         b = np.ascontiguousarray(np.asarray(b, dtype=np.float64).reshape(-1, 2))
         if self.n_walls == 0:
             return np.zeros(len(a), dtype=bool)
-        return segments_near_walls(a, b, float(radius), self.centers, self.dirs, self.half)
+        return segments_near_walls(a, b, float(radius), self.centers, self.dirs, self.half, self.boxes)
 
     # -- grids ---------------------------------------------------------------------
     def occupancy(self, cells_per_axis: int | tuple[int, ...]) -> NDArray[np.bool_]:
