@@ -7,8 +7,10 @@ parameters) and reports, for each size:
 * the share of states within ``--reach`` of a passage's slot (the area they cover);
 * the share of the label mass (sum of scores) on those states: how much more than
   that area share the labels concentrate at the passages;
-* the share of passages with one of the ``--top`` highest-scored states within reach
-  (about λ·log n states, what Critical PRM draws).
+* the share of those states among the ``--top`` highest-scored (about λ·log n states,
+  what Critical PRM draws), and the passage coverage of those top states as the
+  benchmark measures it (:func:`cprm.bench.passages.coverage`: a state within
+  ``max(width, depth / 2)`` of the slot).
 
 Why: a model can only learn to put critical states at passages if the labels put
 them there, and a sparse SE(2) roadmap crosses few passages, so its shortest paths
@@ -25,6 +27,7 @@ import time
 import numpy as np
 
 import harness  # noqa: F401  (one BLAS thread; import before numpy)
+from cprm.bench.passages import coverage
 from cprm.labels.job import LabelJob, label_world, load_job_world
 from cprm.learning.preset import load_preset
 
@@ -54,7 +57,8 @@ def main() -> None:
             dist = np.stack([p.distance(pos) for p in world.passages])
             near = dist.min(axis=0) <= args.reach
             top = np.argsort(-scores, kind="stable")[: args.top]
-            covers = float(np.mean((dist[:, top] <= args.reach).any(axis=1)))
+            covers = coverage(world, out["states"][top])
+            assert covers is not None  # voronoi2d worlds record their passages
             row = (near.mean(), scores[near].sum() / scores.sum(), near[top].mean(), covers)
             rows.append(row)
             print(f"{n:6d} {index:5d} {len(world.passages):8d} {row[0]:9.3f} {row[1]:9.3f} {row[2]:8.2f} "

@@ -187,6 +187,10 @@ def test_reference_segment_test_changes_no_se2_motion_answer(seed: int) -> None:
     np.testing.assert_array_equal(got, raked_only.check_motions(a, b))
     assert checker.stats.segment_tests > 0 and got.any() and not got.all()
     assert checker.stats.motion_states_checked < raked_only.stats.motion_states_checked
+    # the motions probe the radius: twice a disc's radius (the L's width) rejects free ones
+    too_large = CollisionChecker.for_robot(world, "l-shape")
+    too_large._reference_disc = 2 * float(too_large.robot.radii[0])
+    assert (got & ~too_large.check_motions(a, b)).any()
 
 
 def test_se3_body_rotates_with_quaternion() -> None:

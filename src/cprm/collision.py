@@ -30,7 +30,8 @@ Fixed-step order (a "raked" bisection)
 --------------------------------------
 A motion of length ``L`` is split into ``n = max(1, ceil(L / resolution))`` equal
 segments and its ``n - 1`` interior states are checked (the endpoints too unless the
-caller vouches for them, ``endpoints_valid=True``, as a roadmap does for its nodes).
+caller vouches for them, ``endpoints_valid=True``, as a roadmap does for its nodes: a
+promise that they pass :meth:`CollisionChecker.check_states`, margin included).
 Motions are bucketed by segment count and each bucket advances as one dense
 ``[motions, states]`` array, in rounds. Round 0 checks the midpoint and every
 ``rake``-th state on either side of it (the rake); each later round halves the spacing
@@ -101,7 +102,8 @@ class CollisionStats:
     #: States checked along motions (fixed steps and sphere-tracing steps).
     motion_states_checked: int = 0
     motions_invalid: int = 0
-    #: Exact segment-against-box tests (one per motion in ``exact`` mode).
+    #: Exact segment tests: against boxes (one per motion in ``exact`` mode), or of an
+    #: SE(2) body's reference segment against walls (one per motion before the sweep).
     segment_tests: int = 0
 
     def reset(self) -> None:

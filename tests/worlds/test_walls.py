@@ -280,15 +280,19 @@ def test_segments_near_equals_shapely_distance(seed: int, radius: float) -> None
     union is at most the radius (shapely), for segments of any length and direction,
     degenerate ones included."""
     rng = np.random.default_rng(seed)
-    world = random_walls(rng, 25)
+    tilted, straight = random_walls(rng, 15), random_walls(rng, 10)
+    world = WallWorld(UNIT, np.vstack([tilted.centers, straight.centers]),  # some walls along the axes
+                      np.concatenate([tilted.angles, rng.choice([0.0, math.pi / 2], 10)]),
+                      np.vstack([tilted.half, straight.half]))
     a = rng.uniform(-0.1, 1.1, (600, 2))
     b = a + rng.normal(0.0, rng.choice([0.01, 0.1, 0.5]), (600, 2))
     b[:20] = a[:20]  # points
-    b[20:40, 0] = a[20:40, 0]  # axis-parallel segments
+    b[20:40, 0] = a[20:40, 0]  # segments parallel to the axes, so to some walls
+    b[40:60, 1] = a[40:60, 1]
     got = world.segments_near(a, b, radius)
     d = shapely.distance(wall_union(world), shapely.linestrings(np.stack([a, b], axis=1)))
     d[:20] = shapely.distance(wall_union(world), shapely.points(a[:20]))
-    tie = np.abs(d - radius) < 1e-9
+    tie = (np.abs(d - radius) < 1e-9) & (d > 0)  # shapely's 0 is exact: the segment meets a wall
     np.testing.assert_array_equal(got[~tie], (d <= radius)[~tie])
     assert got.any() and not got.all()
 

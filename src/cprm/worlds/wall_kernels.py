@@ -142,7 +142,7 @@ def planar_motions_hit_walls(a: np.ndarray, b: np.ndarray, t: np.ndarray, body: 
         row = 0 if shared else i
         for k in range(t.shape[1]):
             f = t[row, k]
-            th = a[i, 2] + f * dth
+            th = (a[i, 2] + f * dth + np.pi) % (2.0 * np.pi) - np.pi  # wrapped as SE2Space.interpolate does
             if _planar_body_hits(a[i, 0] + f * dx, a[i, 1] + f * dy, np.cos(th), np.sin(th), body, radius,
                                  centers, dirs, half, bounds, cells, starts, walls):
                 out[i] = True
