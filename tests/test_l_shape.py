@@ -311,7 +311,7 @@ def test_planned_l_paths_are_free_by_exact_polygons(label: str, seed: int, param
 
 @pytest.mark.parametrize(("planner", "model", "n"), [("hybrid", None, 2500),
                                                    ("critical", "voronoi2d-se2-compact", 1000),
-                                                   ("critical-local", "voronoi2d-se2-compact", 1000),
+                                                   ("critical-local", "voronoi2d-se2-compact", 2000),
                                                    ("critical", "voronoi2d-se2", 500)])
 def test_learned_and_hybrid_l_paths_are_free_by_exact_polygons(planner: str, model: str | None, n: int) -> None:
     """The bench's other roadmap planners, with the shipped SE(2) models (the paper's

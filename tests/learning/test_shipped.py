@@ -12,6 +12,8 @@ from cprm.labels.job import LabelJob
 from cprm.labels.run import run_label_job
 from cprm.learning.evaluation import evaluate, held_out_worlds
 from cprm.learning.model import CriticalityModel, load_model
+from cprm.learning.preset import load_preset
+from cprm.learning.retrain import SHIPPED
 
 #: Worlds of each training distribution, from a seed stream training never used (seed 7).
 FAMILIES = {
@@ -23,6 +25,15 @@ FAMILIES = {
 #: baselines score below 0.05 and an untrained network (checked below) near 0.
 FLOOR = {"narrow2d-local": 0.3, "narrow2d-local-paper": 0.3, "narrow2d-exact": 0.2,
          "narrow3d-local": 0.15, "narrow3d-local-paper": 0.15, "narrow3d-exact": 0.08}
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_model_carries_its_preset_file(name: str) -> None:
+    """A shipped checkpoint plans with the preset it stores, so an edit of the preset
+    file (a planner constant, say) must be saved into the checkpoint too."""
+    stored, current = load_model(name).preset, load_preset(name)
+    assert stored.planner == current.planner
+    assert (stored.features, stored.network, stored.dataset) == (current.features, current.network, current.dataset)
 
 
 @pytest.fixture(scope="module")
