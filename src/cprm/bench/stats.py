@@ -408,7 +408,7 @@ def _reject_constant(name: str) -> None:
     raise ValueError(f"{name} is not valid JSON")
 
 
-def _read_json(path: Path) -> Any:
+def read_json(path: Path) -> Any:
     if not path.is_file():
         raise CprmInputError(f"{path}: file is missing (run the benchmark to write it)")
     try:
@@ -428,7 +428,7 @@ def load_run(folder: str | os.PathLike) -> tuple[dict[str, Any], dict[str, Any]]
     if not root.is_dir():
         raise CprmInputError(f"{root}: benchmark run folder does not exist")
     results_path, summary_path = root / "results.json", root / "summary.json"
-    results, summary = _read_json(results_path), _read_json(summary_path)
+    results, summary = read_json(results_path), read_json(summary_path)
     validate_results(results, str(results_path))
     validate_summary(summary, str(summary_path))
     if set(summary["time_to_success"]) != set(results["methods"]):

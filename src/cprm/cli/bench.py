@@ -1,4 +1,4 @@
-"""``cprm bench``, ``plot-bench`` and ``demo``: the paper's comparison on held-out worlds."""
+"""``cprm bench``, ``bench-merge``, ``plot-bench`` and ``demo``: the paper's comparison on held-out worlds."""
 
 from __future__ import annotations
 
@@ -115,6 +115,19 @@ def plot_bench(run_dir: str, out: str | None) -> None:
     for path in plot_benchmark(results, out or run_dir):
         click.echo(f"wrote {path}")
     click.echo(headline_table(results, summary))
+
+
+@command("bench-merge")
+@click.argument("run_dirs", nargs=-1, required=True)
+@click.option("--out", type=click.Path(file_okay=False), required=True, help="Folder for the merged benchmark.")
+def bench_merge(run_dirs: tuple[str, ...], out: str) -> None:
+    """Merge benchmark folders run on the same problems (methods split across processes)
+    into one: costs normalized over all methods, speedups against the uniform PRM of any."""
+    from cprm.bench.merge import write_merged
+
+    files, table = write_merged(list(run_dirs), out)
+    click.echo(f"wrote {', '.join(p.name for p in files)} to {out}")
+    click.echo(table)
 
 
 @command()
