@@ -59,6 +59,16 @@ def test_bench_merge_writes_a_loadable_benchmark(split: list[Path], tmp_path: Pa
     assert math.isclose(summary["time_to_success"]["uniform"]["0.9"], 4**0.8)
 
 
+def test_a_folder_spec_takes_only_the_methods_it_names(split: list[Path], tmp_path: Path) -> None:
+    both = write_runs(tmp_path / "both", ["uniform", "hybrid"], [one("uniform", 100, 0, 9.0, 9.0),
+                                                                one("hybrid", 100, 0, 1.0, 1.0),
+                                                                one("hybrid", 100, 1, 1.0, 1.5)])
+    results, _ = merge_runs([*split, f"{both}:hybrid"])
+    assert list(results["methods"]) == ["uniform", "critical", "hybrid"]
+    assert results["methods"]["uniform"][0]["mean_time_s"] == 1.0  # the first folder's uniform, not 9 s
+    assert results["methods"]["hybrid"][0]["mean_normalized_cost"] == 1.0  # the best on both problems
+
+
 def test_bench_merge_refuses_other_problems_a_method_twice_and_one_folder(
         split: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     other = write_runs(tmp_path / "c", ["hybrid"], [one("hybrid", 100, 0, 1.0, 2.0)], problems=["world 9", "world 1"])
@@ -67,6 +77,8 @@ def test_bench_merge_refuses_other_problems_a_method_twice_and_one_folder(
     again = write_runs(tmp_path / "d", ["uniform"], [one("uniform", 100, 0, 1.0, 2.0)])
     code, _, err = run(["bench-merge", *split, again, "--out", tmp_path / "m2"], capsys)
     assert code != 0 and "method 'uniform' is in both" in err
+    code, _, err = run(["bench-merge", *split, f"{again}:hybrid", "--out", tmp_path / "m2"], capsys)
+    assert code != 0 and "method 'hybrid' was not run there" in err
     code, _, err = run(["bench-merge", split[0], "--out", tmp_path / "m3"], capsys)
     assert code != 0 and "at least two" in err
     broken = tmp_path / "e"

@@ -9,7 +9,8 @@ so costs are normalized by the best found by any method, and the headline table'
 speedups come from one summary.
 
 The folders must hold the same problems (the same labels, in order), and no method may
-appear in two of them.
+come from two of them. ``FOLDER:m1,m2`` takes only those methods from a folder (to
+leave out a method that another folder ran again).
 """
 
 from __future__ import annotations
@@ -37,16 +38,29 @@ def _records(runs: list[dict[str, Any]], source: Path) -> list[RunRecord]:
     return out
 
 
+def _folder_spec(spec: str | os.PathLike) -> tuple[Path, list[str] | None]:
+    """``FOLDER`` or ``FOLDER:m1,m2`` (a folder whose own name has a colon is taken whole)."""
+    text = os.fspath(spec)
+    if Path(text).is_dir() or ":" not in text:
+        return Path(text), None
+    folder, _, methods = text.rpartition(":")
+    chosen = [m for m in methods.split(",") if m]
+    if not chosen:
+        raise CprmInputError(f"{text}: name the methods to take after the colon, e.g. {folder}:uniform,hybrid")
+    return Path(folder), chosen
+
+
 def merge_runs(folders: list[str | os.PathLike]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``results.json`` and ``summary.json`` contents of the runs in ``folders`` together."""
+    """``results.json`` and ``summary.json`` contents of the runs in ``folders`` together
+    (each ``FOLDER`` or ``FOLDER:m1,m2``)."""
     if len(folders) < 2:
         raise CprmInputError("merging needs at least two benchmark run folders")
     records: list[RunRecord] = []
     problems: list[str] | None = None
     owner: dict[str, Path] = {}
     sources = []
-    for folder in folders:
-        root = Path(folder)
+    for spec in folders:
+        root, chosen = _folder_spec(spec)
         path = root / "runs.json"
         meta = read_json(path)
         if not isinstance(meta, dict) or not isinstance(meta.get("runs"), list) or not isinstance(
@@ -57,14 +71,19 @@ def merge_runs(folders: list[str | os.PathLike]) -> tuple[dict[str, Any], dict[s
         elif meta["problems"] != problems:
             raise CprmInputError(f"{path}: its problems differ from those of {folders[0]} (same preset, seed and "
                                  f"--problems needed)")
-        for method in meta.get("methods", []):
+        ran = list(meta.get("methods", []))
+        missing = [m for m in chosen or [] if m not in ran]
+        if missing:
+            raise CprmInputError(f"{path}: method {missing[0]!r} was not run there (it ran {', '.join(ran)})")
+        methods = chosen or ran
+        for method in methods:
             if method in owner:
                 raise CprmInputError(f"method {method!r} is in both {owner[method]} and {root}")
             owner[method] = root
-        records += _records(meta["runs"], path)
+        records += [r for r in _records(meta["runs"], path) if r.method in methods]
         results_path = root / "results.json"
         prov = read_json(results_path).get("provenance", {}) if results_path.is_file() else {}
-        sources.append({"folder": str(root), "methods": meta.get("methods", []), "provenance": prov})
+        sources.append({"folder": str(root), "methods": methods, "provenance": prov})
     assert problems is not None
     results = aggregate(records, len(problems), {"merged_from": sources})
     return results, summarize(results)

@@ -122,7 +122,8 @@ def plot_bench(run_dir: str, out: str | None) -> None:
 @click.option("--out", type=click.Path(file_okay=False), required=True, help="Folder for the merged benchmark.")
 def bench_merge(run_dirs: tuple[str, ...], out: str) -> None:
     """Merge benchmark folders run on the same problems (methods split across processes)
-    into one: costs normalized over all methods, speedups against the uniform PRM of any."""
+    into one: costs normalized over all methods, speedups against the uniform PRM of any.
+    FOLDER:m1,m2 takes only those methods from a folder."""
     from cprm.bench.merge import write_merged
 
     files, table = write_merged(list(run_dirs), out)
