@@ -94,14 +94,20 @@ def library_versions() -> dict[str, str | None]:
     return versions
 
 
-def provenance(load_at_start: list[float] | None = None) -> dict[str, Any]:
-    """Where a result comes from, for a results file. Pass the load average measured
-    when the work began; the end's is read now."""
+def code_state() -> dict[str, Any]:
+    """The version, source digest and git commit of the code running now."""
     from cprm import __version__
 
+    return {"cprm": __version__, "source": source_digest(), **git_state()}
+
+
+def provenance(load_at_start: list[float] | None = None, code_at_start: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Where a result comes from, for a results file. Pass the load average and
+    :func:`code_state` measured when the work began (a long run's checkout may change
+    under it; the code imported at the start is what ran); the end's load is read now."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return {
-        "code": {"cprm": __version__, "source": source_digest(), **git_state()},
+        "code": code_at_start or code_state(),
         "machine": {"cpu": cpu_model(), "cores": cores, "platform": platform.platform(),
                     "python": platform.python_version()},
         "load_average": {"start": load_at_start, "end": load_average()},

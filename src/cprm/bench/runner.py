@@ -52,7 +52,7 @@ from cprm.learning.features import check_world
 from cprm.learning.model import CriticalityModel, load_model
 from cprm.planners.base import PRMConfig
 from cprm.planners.registry import LEARNED, METHODS, OMPL_METHODS, POLICY_METHODS, ROADMAP_METHODS, config_class, make
-from cprm.provenance import load_average, provenance
+from cprm.provenance import code_state, load_average, provenance
 from cprm.validation import validate_path
 
 
@@ -182,7 +182,7 @@ def run_benchmark(
     runs: list[dict[str, Any]] = []
     ompl_runs: dict[str, list[dict[str, Any]]] = {}
     t_bench = time.perf_counter()
-    load_at_start = load_average()
+    load_at_start, code_at_start = load_average(), code_state()
     with one_thread():
         for method in methods:
             mi = METHODS.index(method)  # a method's run seeds do not depend on which others run
@@ -204,7 +204,7 @@ def run_benchmark(
                     if ok >= preset.stop_at * len(probs):
                         break
             progress(f"{method:15s} done in {time.perf_counter() - t_method:7.1f} s")
-        run_provenance = provenance(load_at_start)  # the thread limits the runs ran under
+        run_provenance = provenance(load_at_start, code_at_start)  # the thread limits the runs ran under
     results = aggregate(records, len(probs), run_provenance)
     summary = summarize(results)
     files = [write_json(out_dir / "results.json", results), write_json(out_dir / "summary.json", summary)]

@@ -27,7 +27,7 @@ from cprm.learning.features import WorldInputs, compute_features, metric_inputs,
 from cprm.learning.model import CriticalityModel
 from cprm.learning.networks import build_network
 from cprm.learning.preset import Preset
-from cprm.provenance import load_average, provenance
+from cprm.provenance import code_state, load_average, provenance
 from cprm.worlds.base import World
 
 
@@ -170,7 +170,7 @@ def train_model(
     rng = np.random.default_rng(cfg.seed)
     torch.manual_seed(cfg.seed)
     t_start = time.perf_counter()
-    load_at_start = load_average()
+    load_at_start, code_at_start = load_average(), code_state()
     entry_world = data.entry_world if data.entry_world is not None else np.arange(data.inputs.n_worlds)
     train_e, _ = split_by_world(entry_world, cfg.val_fraction, rng)
     n_train_worlds = len(np.unique(entry_world[train_e]))
@@ -240,5 +240,5 @@ def train_model(
         val_critical=len(va_crit),
     )
     info = {"training": report.to_dict(), "dataset": data.config, "device": str(dev), "torch": str(torch.__version__),
-            "provenance": provenance(load_at_start)}
+            "provenance": provenance(load_at_start, code_at_start)}
     return CriticalityModel(preset, network.cpu(), info), report
