@@ -199,6 +199,11 @@ class CollisionChecker:
             raise CprmInputError("sweep 'exact' needs a point robot among boxes; use 'conservative' here", field="sweep")
         return sweep
 
+    @property
+    def reference_disc(self) -> float:
+        """Radius of the segment pre-test of SE(2) motions among walls (0: none)."""
+        return self._reference_disc
+
     @classmethod
     def point_robot(cls, world: World, config: CollisionConfig | None = None) -> CollisionChecker:
         """A point robot in the box space spanned by the world's bounds."""

@@ -1,0 +1,73 @@
+"""Where the time of Critical PRM's global links goes in SE(2).
+
+Builds ``critical`` with the compact SE(2) model on held-out problems (bench seed 2,
+apart from the benchmark's) and re-checks the links from its critical states to every
+other state, split by what decides them:
+
+* the share rejected by the exact test of the segment the L's reference point sweeps
+  (:class:`cprm.collision.CollisionChecker`, before any pose is placed), and its time;
+* the rest, checked pose by pose: how many are free, and the time and poses spent on
+  all of them and on the free ones alone (a free motion is checked along its whole
+  length).
+
+Run: .venv/bin/python benchmarks/bench_se2_links.py [--n 3000] [--problems 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import harness
+from cprm.bench.preset import load_bench_preset
+from cprm.bench.problems import held_out_problems, training_world_seeds
+from cprm.bench.runner import method_config, one_thread
+from cprm.collision import CollisionChecker
+from cprm.learning.model import load_model
+from cprm.planners.registry import make
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=3000)
+    ap.add_argument("--problems", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=2)
+    args = ap.parse_args()
+    preset = load_bench_preset("voronoi2d-se2")
+    model = load_model(preset.models["critical"])
+    problems = held_out_problems(preset.family, args.problems, args.seed, preset.params,
+                                 training_world_seeds([model]), preset.robot)
+    rows = []
+    with one_thread():
+        for k, problem in enumerate(problems):
+            checker = CollisionChecker.for_robot(problem.world, preset.robot)
+            planner = make("critical", checker, method_config("critical", args.n, k, {}), model)
+            roadmap = planner.plan(problem.start, problem.goal).roadmap
+            n, c = roadmap.n_nodes, len(planner.critical_)
+            i = np.repeat(np.arange(c), n - 1 - np.arange(c))
+            j = np.concatenate([np.arange(q + 1, n) for q in range(c)])
+            a, b = roadmap.nodes[i], roadmap.nodes[j]
+            t0 = time.perf_counter()
+            hit = problem.world.segments_near(a[:, :2], b[:, :2], checker.reference_disc)
+            t_segment = time.perf_counter() - t0
+            a, b = a[~hit], b[~hit]
+            checker.stats.reset()
+            t0 = time.perf_counter()
+            free = checker.check_motions(a, b, endpoints_valid=True)
+            t_rest = time.perf_counter() - t0
+            poses_rest = checker.stats.motion_states_checked
+            checker.stats.reset()
+            t0 = time.perf_counter()
+            checker.check_motions(a[free], b[free], endpoints_valid=True)
+            t_free = time.perf_counter() - t0
+            rows.append([k, c, len(i), f"{hit.mean():.0%}", f"{t_segment:.2f}", len(a), int(free.sum()),
+                         f"{t_rest:.2f}", poses_rest, f"{t_free:.2f}", checker.stats.motion_states_checked])
+    print(harness.table(f"global links of critical at n = {args.n}, bench seed {args.seed}",
+                        ["problem", "critical", "links", "segment-rejected", "segment s", "left", "free",
+                         "left s", "left poses", "free s", "free poses"], rows))
+
+
+if __name__ == "__main__":
+    main()
