@@ -18,8 +18,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 import harness
 from cprm.bench.preset import load_bench_preset
 from cprm.bench.problems import held_out_problems, training_world_seeds
@@ -45,9 +43,8 @@ def main() -> None:
             checker = CollisionChecker.for_robot(problem.world, preset.robot)
             planner = make("critical", checker, method_config("critical", args.n, k, {}), model)
             roadmap = planner.plan(problem.start, problem.goal).roadmap
-            n, c = roadmap.n_nodes, len(planner.critical_)
-            i = np.repeat(np.arange(c), n - 1 - np.arange(c))
-            j = np.concatenate([np.arange(q + 1, n) for q in range(c)])
+            c = len(planner.critical_)
+            i, j = planner._critical_pairs(roadmap, c)  # the links the build checked
             a, b = roadmap.nodes[i], roadmap.nodes[j]
             t0 = time.perf_counter()
             hit = problem.world.segments_near(a[:, :2], b[:, :2], checker.reference_disc)

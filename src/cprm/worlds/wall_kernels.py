@@ -11,6 +11,11 @@ Each query point looks up its cell of a coarse bucket grid and tests only the wa
 listed there (CSR arrays ``starts``, ``walls``): walls whose distance from the cell is
 within the radius the grid was built for. Like the box kernels, the loop exits at a
 disc's first hit and allocates nothing.
+
+The per-disc bucket test is written out in :func:`discs_hit_walls` and
+:func:`_planar_body_hits` rather than shared through a helper: called once per disc,
+a helper taking the wall arrays made these kernels several times slower (numba passes
+each array with reference counting, even with ``inline="always"``).
 """
 
 from __future__ import annotations
