@@ -8,7 +8,8 @@ other state, split by what decides them:
   (:class:`cprm.collision.CollisionChecker`, before any pose is placed), and its time;
 * the rest, checked pose by pose: how many are free, and the time and poses spent on
   all of them and on the free ones alone (a free motion is checked along its whole
-  length).
+  length), stepped by clearance (the default) and by fixed steps of the resolution
+  (``CollisionConfig(trace=False)``), with the ratio of the two times.
 
 Run: .venv/bin/python benchmarks/bench_se2_links.py [--n 3000] [--problems 3]
 """
@@ -22,7 +23,7 @@ import harness
 from cprm.bench.preset import load_bench_preset
 from cprm.bench.problems import held_out_problems, training_world_seeds
 from cprm.bench.runner import method_config, one_thread
-from cprm.collision import CollisionChecker
+from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.learning.model import load_model
 from cprm.planners.registry import make
 
@@ -50,20 +51,28 @@ def main() -> None:
             hit = problem.world.segments_near(a[:, :2], b[:, :2], checker.reference_disc)
             t_segment = time.perf_counter() - t0
             a, b = a[~hit], b[~hit]
-            checker.stats.reset()
-            t0 = time.perf_counter()
-            free = checker.check_motions(a, b, endpoints_valid=True)
-            t_rest = time.perf_counter() - t0
-            poses_rest = checker.stats.motion_states_checked
-            checker.stats.reset()
-            t0 = time.perf_counter()
-            checker.check_motions(a[free], b[free], endpoints_valid=True)
-            t_free = time.perf_counter() - t0
-            rows.append([k, c, len(i), f"{hit.mean():.0%}", f"{t_segment:.2f}", len(a), int(free.sum()),
-                         f"{t_rest:.2f}", poses_rest, f"{t_free:.2f}", checker.stats.motion_states_checked])
-    print(harness.table(f"global links of critical at n = {args.n}, bench seed {args.seed}",
-                        ["problem", "critical", "links", "segment-rejected", "segment s", "left", "free",
-                         "left s", "left poses", "free s", "free poses"], rows))
+            fixed = CollisionChecker.for_robot(problem.world, preset.robot, CollisionConfig(trace=False))
+            row: list[object] = [k, c, len(i), f"{hit.mean():.0%}", f"{t_segment:.2f}", len(a)]
+            times = []
+            for check in (checker, fixed):
+                check.prepare()
+                check.stats.reset()
+                t0 = time.perf_counter()
+                free = check.check_motions(a, b, endpoints_valid=True)
+                t_rest = time.perf_counter() - t0
+                poses_rest = check.stats.motion_states_checked
+                check.stats.reset()
+                t0 = time.perf_counter()
+                check.check_motions(a[free], b[free], endpoints_valid=True)
+                t_free = time.perf_counter() - t0
+                times.append(t_rest)
+                row += [int(free.sum()), f"{t_rest:.2f}", poses_rest, f"{t_free:.2f}", check.stats.motion_states_checked]
+            rows.append([*row, f"{times[1] / times[0]:.1f}"])
+    columns = ["free", "left s", "left poses", "free s", "free poses"]
+    print(harness.table(f"global links of critical at n = {args.n}, bench seed {args.seed} "
+                        f"(stepped by clearance | fixed steps)",
+                        ["problem", "critical", "links", "segment-rejected", "segment s", "left", *columns,
+                         *(f"{c} (fixed)" for c in columns), "fixed/traced"], rows))
 
 
 if __name__ == "__main__":

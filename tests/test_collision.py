@@ -174,9 +174,10 @@ def test_reference_segment_test_changes_no_se2_motion_answer(seed: int) -> None:
     sweeps; the answers equal the raked sweep's alone, over short and long motions."""
     rng = np.random.default_rng(seed)
     world = generate_world("voronoi2d", int(rng.integers(0, 1000)))
-    checker = CollisionChecker.for_robot(world, "l-shape")
+    fixed = CollisionConfig(trace=False)
+    checker = CollisionChecker.for_robot(world, "l-shape", fixed)
     assert checker._reference_disc > 0
-    raked_only = CollisionChecker.for_robot(world, "l-shape")
+    raked_only = CollisionChecker.for_robot(world, "l-shape", fixed)
     raked_only._reference_disc = 0.0
     x = checker.space.sample_uniform(4000, rng)
     x = x[checker.check_states(x)][:400]
@@ -188,7 +189,7 @@ def test_reference_segment_test_changes_no_se2_motion_answer(seed: int) -> None:
     assert checker.stats.segment_tests > 0 and got.any() and not got.all()
     assert checker.stats.motion_states_checked < raked_only.stats.motion_states_checked
     # the motions probe the radius: twice a disc's radius (the L's width) rejects free ones
-    too_large = CollisionChecker.for_robot(world, "l-shape")
+    too_large = CollisionChecker.for_robot(world, "l-shape", fixed)
     too_large._reference_disc = 2 * float(too_large.robot.radii[0])
     assert (got & ~too_large.check_motions(a, b)).any()
 

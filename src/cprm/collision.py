@@ -21,7 +21,14 @@ How motions are checked (``CollisionConfig.sweep``)
     reference point sweeps, with the largest disc about that point inside the body: a
     segment that comes that close to a wall means a collision, so most long motions
     that cross a wall are rejected by one test per wall before any pose is placed.
-    This changes no answer, only the cost.
+    This changes no answer, only the cost. The poses left are then stepped by
+    clearance as on grids: the world's clearance field bounds every disc's distance to
+    the walls from below, and a pose that far from them certifies the stretch of
+    motion around it that moves no disc farther (the body's Lipschitz bound), so open
+    regions take a few long steps; near walls it falls back to ``resolution`` steps
+    with the sweep margin. ``CollisionConfig.trace = False`` keeps fixed steps
+    everywhere (the same guarantee; answers may differ only where a motion is within a
+    margin of a wall, as two step placements differ).
 ``discrete``
     Bare states every ``resolution``, as OMPL's ``DiscreteMotionValidator`` (may clip
     obstacle corners thinner than a step).
@@ -83,6 +90,10 @@ class CollisionConfig:
     #: else ``conservative``), ``"exact"``, ``"conservative"`` or ``"discrete"``: see
     #: the module docstring.
     sweep: str = "auto"
+    #: Conservative sweeps step by the world's certified clearance where it has one
+    #: (grids for a ball that does not rotate, walls for SE(2) bodies); ``False``: fixed
+    #: steps of ``resolution`` everywhere (the same guarantee, for comparison).
+    trace: bool = True
 
     def __post_init__(self) -> None:
         if self.resolution is not None and not (self.resolution > 0 and math.isfinite(self.resolution)):
@@ -187,9 +198,11 @@ class CollisionChecker:
         if self._planar and self.sweep != "discrete":
             inner = float(np.max(self.robot.radii - np.linalg.norm(self.robot.centers, axis=1)))
             self._reference_disc = max(inner, 0.0) * (1 - 1e-9)  # never rejects what the sweep would accept
-        self._traced = (self.sweep == "conservative" and isinstance(self.world, GridWorld)
+        self._traced = (self.sweep == "conservative" and config.trace and isinstance(self.world, GridWorld)
                         and len(self.robot.radii) == 1 and not np.any(self.robot.centers)
                         and self.space.dim == self.space.workspace_dim)
+        #: SE(2) among walls steps along motions by the clearance field's bound.
+        self._planar_traced = self._planar and self.sweep == "conservative" and config.trace
 
     def _resolve_sweep(self, sweep: str) -> str:
         exact_ok = isinstance(self.world, BoxWorld) and self.robot.is_point and isinstance(self.space, BoxSpace)
@@ -218,6 +231,9 @@ class CollisionChecker:
     def prepare(self) -> None:
         """Build the world's lazy collision structures for this robot's balls now."""
         self.world.prepare([radius + self.sweep_margin for radius, _ in self._groups])
+        if self._planar_traced:
+            assert isinstance(self.world, WallWorld)
+            self.world.clearance_field()
 
     # -- states --------------------------------------------------------------------
     def _valid(self, states: FloatArray, margin: float | None = None) -> BoolArray:
@@ -315,7 +331,10 @@ class CollisionChecker:
                 todo = np.flatnonzero(alive)
                 self.stats.segment_tests += todo.size
                 alive[todo] = ~self.world.segments_near(a[todo, :2], b[todo, :2], self._reference_disc)
-            self._raked_motions(a, b, lengths, alive)
+            if self._planar_traced:
+                self._trace_planar_motions(a, b, lengths, alive)
+            else:
+                self._raked_motions(a, b, lengths, alive)
         self.stats.motions_invalid += int(m - alive.sum())
         return alive
 
@@ -364,6 +383,20 @@ class CollisionChecker:
             s = s + step
             keep = alive[idx] & (s < length)
             idx, a_k, direction, s, length = idx[keep], a_k[keep], direction[keep], s[keep], length[keep]
+
+    def _trace_planar_motions(self, a: FloatArray, b: FloatArray, lengths: FloatArray, alive: BoolArray) -> None:
+        """SE(2) motions among walls, stepped by clearance in one compiled pass (the
+        grid tracing above, for a rotating body: see
+        :func:`~cprm.worlds.wall_kernels.planar_motions_trace_walls`)."""
+        assert isinstance(self.world, WallWorld)
+        todo = np.flatnonzero(alive)
+        if todo.size == 0:
+            return
+        hit, poses = self.world.planar_motions_trace(a[todo], b[todo], lengths[todo], self.robot.centers,
+                                                     float(self.robot.radii[0]), self.sweep_margin,
+                                                     self.space.workspace_lipschitz(self.robot.bounding_radius))
+        self.stats.motion_states_checked += poses
+        alive[todo[hit]] = False
 
     def _raked_motions(self, a: FloatArray, b: FloatArray, lengths: FloatArray, alive: BoolArray) -> None:
         """Fixed steps of at most ``resolution``, in raked-bisection order (module docstring)."""

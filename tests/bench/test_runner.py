@@ -91,6 +91,37 @@ def test_small_benchmark_end_to_end(bench_preset: Path, tmp_path: Path, capsys: 
     load_run(out)
 
 
+def test_repeated_runs_extend_an_unrepeated_benchmark(bench_preset: Path, tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    """``--repeats 2``: each problem runs twice per point; the first runs are an
+    unrepeated benchmark's (same seeds, same outcomes), the second ones have seeds of
+    their own, and rates count every run."""
+    args = ["bench", "--preset", bench_preset, "--methods", "uniform", "--n", "20,60"]
+    code, _, err = run([*args, "--out", tmp_path / "once"], capsys)
+    assert code == 0, err
+    code, _, err = run([*args, "--out", tmp_path / "twice", "--repeats", "2"], capsys)
+    assert code == 0, err
+    once, twice = (json.loads((tmp_path / f / "runs.json").read_text()) for f in ("once", "twice"))
+    assert twice["repeats"] == 2 and twice["problems"] == once["problems"] + [f"{p} #1" for p in once["problems"]]
+    assert len(twice["runs"]) == 2 * len(once["runs"])
+
+    def outcome(r: dict) -> tuple:
+        return r["n"], r["of_problem"], r["success"], r["cost"], r["segments"]
+
+    first = [outcome(r) for r in twice["runs"] if r["repeat"] == 0]
+    second = [outcome(r) for r in twice["runs"] if r["repeat"] == 1]
+    assert first == [outcome(r) for r in once["runs"]]
+    assert first != second  # other seeds, other roadmaps
+    results = json.loads((tmp_path / "twice" / "results.json").read_text())
+    validate_results(results)
+    assert results["problems"] == 6
+    for point in results["methods"]["uniform"]:
+        wins = sum(r["success"] for r in twice["runs"] if r["n"] == point["n"])
+        assert point["success_rate"] == pytest.approx(wins / 6)
+    code, _, err = run([*args, "--out", tmp_path / "none", "--repeats", "0"], capsys)
+    assert code == 2 and "--repeats must be >= 1" in err
+
+
 @pytest.mark.skipif(not ompl_available(), reason="needs the ompl extra")
 def test_ompl_log_parses_with_ompl_benchmark_statistics(bench_preset: Path, tmp_path: Path,
                                                          capsys: pytest.CaptureFixture[str]) -> None:

@@ -104,9 +104,23 @@ def run_roadmap(method: str, checker: CollisionChecker, problem: Problem, config
     return Outcome(r.success, r.timings["total"], r.cost, r.path, r.timings, cover, bridging(checker.world, r.roadmap))
 
 
-def run_seed(seed: int, problem: int, point: int, method: int) -> int:
-    """A run's seed, a pure function of where it sits in the benchmark."""
-    return int(np.random.SeedSequence([seed, problem, point, method]).generate_state(1)[0])
+def run_seed(seed: int, problem: int, point: int, method: int, repeat: int = 0) -> int:
+    """A run's seed, a pure function of where it sits in the benchmark (a first run of a
+    problem has the seed it had before runs were repeated)."""
+    key = [seed, problem, point, method] + ([repeat] if repeat else [])
+    return int(np.random.SeedSequence(key).generate_state(1)[0])
+
+
+def run_slots(problems: int, repeats: int) -> list[tuple[int, int]]:
+    """``(repeat, problem)`` of each run at a sweep point; slot ``r * problems + k`` is
+    the ``r``-th run of problem ``k``, so the first ``problems`` slots are the runs of
+    an unrepeated benchmark."""
+    return [(r, k) for r in range(repeats) for k in range(problems)]
+
+
+def slot_labels(labels: list[str], repeats: int) -> list[str]:
+    """Labels of the run slots: a problem's own for its first run, then ``label #r``."""
+    return [label if r == 0 else f"{label} #{r}" for r in range(repeats) for label in labels]
 
 
 
@@ -149,9 +163,18 @@ def run_benchmark(
     worlds: str | Path | None = None,
     sweep_override: list[int] | None = None,
     progress: Callable[[str], None] = print,
+    repeats: int = 1,
 ) -> BenchResult:
     """Run the benchmark and write results.json, summary.json, runs.json, ompl.log and plots
-    (with the Fig. 2 example on problem 0 when a learned method ran on generated worlds)."""
+    (with the Fig. 2 example on problem 0 when a learned method ran on generated worlds).
+
+    ``repeats`` runs every method ``repeats`` times on each problem, with other run
+    seeds; each run counts as one in the success rates and mean times (``results.json``
+    then holds ``problems * repeats`` runs per point), which narrows the estimate of a
+    time to a success level that one run per problem leaves uncertain.
+    """
+    if not (isinstance(repeats, int) and repeats >= 1):
+        raise CprmInputError(f"repeats must be a positive integer, got {repeats!r}", field="repeats")
     from cprm.bench.ompl_log import write_ompl_log
     from cprm.bench.plots import plot_benchmark
     from cprm.planners.ompl import OMPL_MISSING, ompl_available
@@ -177,6 +200,7 @@ def run_benchmark(
                                   training_world_seeds(list(models.values())), preset.robot)
     sweeps = {m: list(sweep_override or preset.sweeps[m]) for m in methods if m in ROADMAP_METHODS}
     checkers = _check_problems(probs, models, sweeps, preset)
+    slots = run_slots(len(probs), repeats)
     make_output_dir(out_dir)
     records: list[RunRecord] = []
     runs: list[dict[str, Any]] = []
@@ -188,7 +212,7 @@ def run_benchmark(
             mi = METHODS.index(method)  # a method's run seeds do not depend on which others run
             t_method = time.perf_counter()
             if method in OMPL_METHODS:
-                _run_ompl(method, mi, probs, checkers, preset.ompl_budgets, seed, records, runs, ompl_runs)
+                _run_ompl(method, mi, probs, checkers, slots, preset.ompl_budgets, seed, records, runs, ompl_runs)
             else:
                 model = models.get(method)
                 overrides = preset.configs.get(method, {})
@@ -196,20 +220,21 @@ def run_benchmark(
                 run_roadmap(method, checkers[0], probs[0], warm, model)  # untimed: JIT, lazy imports
                 for pi, n in enumerate(sweeps[method]):
                     ok = 0
-                    for k, (prob, checker) in enumerate(zip(probs, checkers)):
-                        cfg = method_config(method, n, run_seed(seed, k, pi, mi), overrides)
-                        o = run_roadmap(method, checker, prob, cfg, model)
-                        _record(method, n, k, o, prob, checker, records, runs)
+                    for slot, (rep, k) in enumerate(slots):
+                        cfg = method_config(method, n, run_seed(seed, k, pi, mi, rep), overrides)
+                        o = run_roadmap(method, checkers[k], probs[k], cfg, model)
+                        _record(method, n, slot, o, probs[k], checkers[k], records, runs, k, rep)
                         ok += o.success
-                    if ok >= preset.stop_at * len(probs):
+                    if ok >= preset.stop_at * len(slots):
                         break
             progress(f"{method:15s} done in {time.perf_counter() - t_method:7.1f} s")
         run_provenance = provenance(load_at_start, code_at_start)  # the thread limits the runs ran under
-    results = aggregate(records, len(probs), run_provenance)
+    results = aggregate(records, len(slots), run_provenance)
     summary = summarize(results)
     files = [write_json(out_dir / "results.json", results), write_json(out_dir / "summary.json", summary)]
     meta = {"preset": dataclasses.asdict(preset), "seed": seed, "methods": methods, "skipped": skipped,
-            "problems": [p.label for p in probs], "wall_s": time.perf_counter() - t_bench,
+            "problems": slot_labels([p.label for p in probs], repeats), "repeats": repeats,
+            "wall_s": time.perf_counter() - t_bench,
             "models": {m: {"name": preset.models[m], "preset": mod.preset.name, "parameters": mod.parameters,
                            "runtime": mod.runtime, "precision": mod.precision,
                            "trained_on": (mod.info.get("dataset") or {}).get("params")} for m, mod in models.items()},
@@ -229,7 +254,8 @@ def run_benchmark(
     if log_planners:
         limit = max(preset.ompl_budgets) if ompl_runs else max(r["time_s"] for r in runs)
         files.append(write_ompl_log(out_dir / "ompl.log", f"cprm_{preset.name}", log_planners, limit, seed=seed,
-                                    setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"))
+                                    setup=f"cprm bench --preset {preset.name}: {len(probs)} problems"
+                                          + (f", {repeats} runs each" if repeats > 1 else "")))
     files += plot_benchmark(results, out_dir)
     if shown and choice:
         with one_thread():  # the example is timed under the runs' conditions
@@ -271,34 +297,37 @@ def _check_problems(probs: list[Problem], models: dict[str, CriticalityModel], s
     return checkers
 
 
-def _record(method: str, sweep: float, k: int, o: Outcome, prob: Problem, checker: CollisionChecker,
-            records: list[RunRecord], runs: list[dict[str, Any]]) -> None:
+def _record(method: str, sweep: float, slot: int, o: Outcome, prob: Problem, checker: CollisionChecker,
+            records: list[RunRecord], runs: list[dict[str, Any]], problem: int, repeat: int) -> None:
+    """Record run ``slot`` (:func:`run_slots`), the ``repeat``-th run of ``problem``."""
     valid = True
     if o.success:
         valid = validate_path(prob.world, checker.space, o.path, resolution=checker.resolution / 10,
                               robot=checker.robot).valid
     cost = o.cost if o.success else math.inf
     phases = {key: float(o.timings[key]) for key in PHASES if key in o.timings}
-    records.append(RunRecord(method, sweep, k, bool(o.success), float(o.time_s), float(cost), phases or None,
+    records.append(RunRecord(method, sweep, slot, bool(o.success), float(o.time_s), float(cost), phases or None,
                              o.coverage, o.bridging))
-    runs.append({"method": method, "n": sweep, "problem": k, "success": bool(o.success), "time_s": float(o.time_s),
+    runs.append({"method": method, "n": sweep, "problem": slot, "of_problem": problem, "repeat": repeat,
+                 "success": bool(o.success), "time_s": float(o.time_s),
                  "cost": float(cost) if o.success else None, "valid": bool(valid),
                  "segments": max(len(o.path) - 1, 0) if o.success else None,
                  "timings": {key: float(v) for key, v in o.timings.items()},
                  "coverage": o.coverage, "bridging": o.bridging})
 
 
-def _run_ompl(method: str, mi: int, probs: list[Problem], checkers: list[CollisionChecker], budgets: list[float],
-              seed: int, records: list[RunRecord], runs: list[dict[str, Any]],
-              ompl_runs: dict[str, list[dict[str, Any]]]) -> None:
+def _run_ompl(method: str, mi: int, probs: list[Problem], checkers: list[CollisionChecker],
+              slots: list[tuple[int, int]], budgets: list[float], seed: int, records: list[RunRecord],
+              runs: list[dict[str, Any]], ompl_runs: dict[str, list[dict[str, Any]]]) -> None:
     from cprm.planners.ompl import OMPLConfig
 
     limit = max(budgets)
     make(method, checkers[0], OMPLConfig(time_limit=min(limit, 0.05), seed=1)).plan(probs[0].start, probs[0].goal)
     ompl_runs[method] = []
-    for k, (prob, checker) in enumerate(zip(probs, checkers)):
+    for slot, (rep, k) in enumerate(slots):
+        prob, checker = probs[k], checkers[k]
         checker.world.clear_caches()
-        cfg = OMPLConfig(time_limit=limit, seed=1 + run_seed(seed, k, 0, mi) % (2**31 - 2))
+        cfg = OMPLConfig(time_limit=limit, seed=1 + run_seed(seed, k, 0, mi, rep) % (2**31 - 2))
         r = make(method, checker, cfg).plan(prob.start, prob.goal)
         ompl_runs[method].append(r.to_run())
         t = r.timings["total"]
@@ -306,7 +335,7 @@ def _run_ompl(method: str, mi: int, probs: list[Problem], checkers: list[Collisi
             solved = r.success and t <= b
             o = Outcome(solved, t if solved else b, r.cost if solved else math.inf, r.path if solved else r.path[:0],
                         {"total": t if solved else b})
-            _record(method, b, k, o, prob, checker, records, runs)
+            _record(method, b, slot, o, prob, checker, records, runs, k, rep)
 
 
 

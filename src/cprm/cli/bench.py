@@ -54,7 +54,10 @@ def _report(folders: list[tuple[str, Path]], command: str, out: Path, wall_s: fl
         meta = json.loads((folder / "runs.json").read_text())
         preset = meta["preset"]
         rel = folder.relative_to(out) if folder != out else Path(".")
-        lines += [f"## {name}: {results['problems']} problems", "",
+        runs_each = meta.get("repeats", 1)
+        shown = (f"{results['problems']} problems" if runs_each == 1
+                 else f"{results['problems'] // runs_each} problems × {runs_each} runs")
+        lines += [f"## {name}: {shown}", "",
                   f"Family {preset['family']} with parameters {preset['params'] or 'the defaults'}; benchmark seed "
                   f"{meta['seed']}; {meta['wall_s']:.0f} s.", ""]
         lines += [f"* {m}: model {v['name']} ({v['parameters']:,} weights, {v['runtime']} {v['precision']}; trained on "
@@ -76,12 +79,12 @@ def _report(folders: list[tuple[str, Path]], command: str, out: Path, wall_s: fl
 
 
 def _bench(preset_name: str, out: Path, methods: list[str] | None, problems: int | None, seed: int,
-           worlds: str | None, n: list[int] | None) -> None:
+           worlds: str | None, n: list[int] | None, repeats: int = 1) -> None:
     from cprm.bench.preset import load_bench_preset
     from cprm.bench.runner import run_benchmark
 
     result = run_benchmark(load_bench_preset(preset_name), out, methods=methods, problems=problems, seed=seed,
-                           worlds=worlds, sweep_override=n, progress=click.echo)
+                           worlds=worlds, sweep_override=n, progress=click.echo, repeats=repeats)
     click.echo(result.table)
 
 
@@ -93,13 +96,17 @@ def _bench(preset_name: str, out: Path, methods: list[str] | None, problems: int
 @click.option("--worlds", type=str, default=None, help="Use the box-world files (and their queries) in this folder.")
 @click.option("--methods", type=str, default=None, help="Comma-separated subset of the methods.")
 @click.option("--n", "n_sweep", type=str, default=None, help="Sample budgets for every roadmap method, e.g. 20,50,100.")
+@click.option("--repeats", type=int, default=1, show_default=True,
+              help="Runs per problem and sweep point, each with its own seed; every run counts in the rates.")
 def bench(preset_name: str, problems: int | None, seed: int, out: str, worlds: str | None, methods: str | None,
-          n_sweep: str | None) -> None:
+          n_sweep: str | None, repeats: int) -> None:
     """Benchmark uniform, hybrid, Critical PRM variants and OMPL on the same held-out problems."""
     if problems is not None and problems < 1:
         raise CprmInputError(f"--problems must be >= 1, got {problems}")
+    if repeats < 1:
+        raise CprmInputError(f"--repeats must be >= 1, got {repeats}")
     chosen = [m.strip() for m in methods.split(",") if m.strip()] if methods else None
-    _bench(preset_name, Path(out), chosen, problems, seed, worlds, _int_list(n_sweep, "--n"))
+    _bench(preset_name, Path(out), chosen, problems, seed, worlds, _int_list(n_sweep, "--n"), repeats)
     click.echo(f"wrote {out}/results.json, summary.json, runs.json, ompl.log, headline.md and plots")
 
 

@@ -156,6 +156,91 @@ def planar_motions_hit_walls(a: np.ndarray, b: np.ndarray, t: np.ndarray, body: 
 
 
 @numba.njit(cache=True, nogil=True)
+def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray, field: np.ndarray,
+                     bounds: np.ndarray) -> tuple[float, float]:
+    """Bounds on the least distance from the body's disc centres at pose ``(x0, y0)``,
+    heading ``(c, s)``, to the walls and bounds: the field is 1-Lipschitz, so its value
+    at a centre's cell minus (plus) the centre's offset from the cell's centre bounds
+    the centre's own from below (above)."""
+    g = field.shape[0]
+    hx = (bounds[0, 1] - bounds[0, 0]) / g
+    hy = (bounds[1, 1] - bounds[1, 0]) / g
+    low = np.inf
+    high = np.inf
+    for b in range(body.shape[0]):
+        x = x0 + c * body[b, 0] - s * body[b, 1]
+        y = y0 + s * body[b, 0] + c * body[b, 1]
+        i = min(max(int((x - bounds[0, 0]) / hx), 0), g - 1)
+        j = min(max(int((y - bounds[1, 0]) / hy), 0), g - 1)
+        ex = x - (bounds[0, 0] + (i + 0.5) * hx)
+        ey = y - (bounds[1, 0] + (j + 0.5) * hy)
+        off = np.sqrt(ex * ex + ey * ey)
+        low = min(low, field[i, j] - off)
+        high = min(high, field[i, j] + off)
+    return low, high
+
+
+@numba.njit(cache=True, nogil=True)
+def planar_motions_trace_walls(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, body: np.ndarray, radius: float,
+                               margin: float, lipschitz: float, field: np.ndarray,
+                               centers: np.ndarray, dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray,
+                               cells: int, starts: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, int]:
+    """``True`` where the SE(2) motion ``a[m] -> b[m]`` (of metric length
+    ``lengths[m]``, both ends valid with ``margin``) may collide, stepping by clearance;
+    and the number of poses placed.
+
+    Each checked pose at arc length ``u`` certifies a free interval ``u +- rho``: with
+    ``field`` clearance ``c >= margin`` beyond the discs' ``radius``, ``rho = c /
+    lipschitz`` (no disc centre moves farther than ``lipschitz`` per unit of metric);
+    otherwise the exact test of discs of ``radius + margin`` (bucket arrays built for
+    that radius) must pass (a field bound from above that puts a disc inside a wall
+    fails the pose at once), and ``rho = margin / lipschitz``, the least any passing
+    pose certifies. The next pose sits at ``u + rho + margin / lipschitz``, so it
+    covers back to ``u + rho``: an accepted motion is free along its whole length, as
+    with fixed steps of ``2 margin / lipschitz`` (the checker's resolution), and in
+    open space the steps are far longer.
+    """
+    m = a.shape[0]
+    out = np.zeros(m, dtype=np.bool_)
+    shrink = (1.0 - 1e-9) / lipschitz  # metric radius per unit of clearance, rounded down
+    least = margin * shrink  # the radius any pose that passes certifies
+    poses = 0
+    for i in range(m):
+        length = lengths[i]
+        dx = b[i, 0] - a[i, 0]
+        dy = b[i, 1] - a[i, 1]
+        dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        th = a[i, 2]
+        rho = max(_field_clearance(a[i, 0], a[i, 1], np.cos(th), np.sin(th), body, field, bounds)[0] - radius,
+                  margin) * shrink
+        th = b[i, 2]
+        rho_end = max(_field_clearance(b[i, 0], b[i, 1], np.cos(th), np.sin(th), body, field, bounds)[0] - radius,
+                      margin) * shrink
+        u = 0.0
+        while True:
+            if u + rho >= length - rho_end:
+                break  # the end pose covers the rest
+            u += rho + least
+            poses += 1
+            f = u / length
+            th = (a[i, 2] + f * dth + np.pi) % (2.0 * np.pi) - np.pi  # wrapped as SE2Space.interpolate does
+            x = a[i, 0] + f * dx
+            y = a[i, 1] + f * dy
+            c = np.cos(th)
+            s = np.sin(th)
+            low, high = _field_clearance(x, y, c, s, body, field, bounds)
+            if low - radius >= margin:
+                rho = (low - radius) * shrink
+            elif high <= radius * (1.0 - 1e-9) or _planar_body_hits(x, y, c, s, body, radius + margin, centers,
+                                                                     dirs, half, bounds, cells, starts, walls):
+                out[i] = True
+                break
+            else:
+                rho = least
+    return out, poses
+
+
+@numba.njit(cache=True, nogil=True)
 def _point_segment_sq(px: float, py: float, ax: float, ay: float, dx: float, dy: float) -> float:
     """Squared distance from ``p`` to the segment ``a -> a + d``."""
     dd = dx * dx + dy * dy

@@ -25,6 +25,7 @@ from cprm.worlds.wall_kernels import (
     discs_hit_walls,
     planar_bodies_hit_walls,
     planar_motions_hit_walls,
+    planar_motions_trace_walls,
     segments_near_walls,
     signed_distances,
 )
@@ -89,6 +90,8 @@ class WallWorld(World):
     links: NDArray[np.intp] | None = None
     #: Bucket-grid cells per axis.
     bucket_cells: int = 32
+    #: Cells per axis of the clearance field that motion checks step by.
+    field_cells: int = 256
 
     def __post_init__(self) -> None:
         self.bounds = check_bounds(self.bounds)
@@ -121,6 +124,7 @@ class WallWorld(World):
         if self.links is not None:
             self.links = np.asarray(self.links, dtype=np.intp).reshape(-1, 2)
         self._buckets: dict[float, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
+        self._field: FloatArray | None = None
 
     @property
     def n_walls(self) -> int:
@@ -173,12 +177,25 @@ class WallWorld(World):
             self._buckets[key] = (starts, wall[order].astype(np.int64))
         return self._buckets[key]
 
+    def clearance_field(self) -> FloatArray:
+        """:meth:`free_radius` at the centres of ``field_cells``² cells, ``float[G, G]``
+        (x-major), built once; being a distance, it is 1-Lipschitz, so a cell's value
+        minus a point's offset from the cell centre bounds the point's own from below."""
+        if self._field is None:
+            g = self.field_cells
+            size = (self.bounds[:, 1] - self.bounds[:, 0]) / g
+            axes = [self.bounds[k, 0] + size[k] * (np.arange(g) + 0.5) for k in range(2)]
+            centres = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 2)
+            self._field = np.ascontiguousarray(self.free_radius(centres).reshape(g, g))
+        return self._field
+
     def prepare(self, radii: list[float]) -> None:
         for r in radii:
             self._bucket(r)
 
     def clear_caches(self) -> None:
         self._buckets.clear()
+        self._field = None
 
     def spheres_collide(self, centers: FloatArray, radius: float) -> BoolArray:
         c = np.asarray(centers, dtype=np.float64)
@@ -209,6 +226,20 @@ class WallWorld(World):
                                         np.ascontiguousarray(t, dtype=np.float64), np.ascontiguousarray(body),
                                         float(radius), self.centers, self.dirs, self.half, self.bounds,
                                         self.bucket_cells, starts, walls)
+
+    def planar_motions_trace(self, a: FloatArray, b: FloatArray, lengths: FloatArray, body: FloatArray,
+                             radius: float, margin: float, lipschitz: float) -> tuple[BoolArray, int]:
+        """``True`` where the SE(2) motion ``a[m] -> b[m]`` (ends valid with ``margin``)
+        may collide, checked by stepping along the clearance field
+        (:func:`~cprm.worlds.wall_kernels.planar_motions_trace_walls`); and the number
+        of poses placed."""
+        starts, walls = self._bucket(radius + margin)
+        return planar_motions_trace_walls(np.ascontiguousarray(a, dtype=np.float64),
+                                          np.ascontiguousarray(b, dtype=np.float64),
+                                          np.ascontiguousarray(lengths, dtype=np.float64), np.ascontiguousarray(body),
+                                          float(radius), float(margin), float(lipschitz), self.clearance_field(),
+                                          self.centers, self.dirs, self.half, self.bounds, self.bucket_cells,
+                                          starts, walls)
 
     def segments_near(self, a: FloatArray, b: FloatArray, radius: float) -> BoolArray:
         """``True`` where a disc of ``radius`` swept along the segment ``a[i] -> b[i]``
