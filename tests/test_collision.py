@@ -194,6 +194,33 @@ def test_reference_segment_test_changes_no_se2_motion_answer(seed: int) -> None:
     assert (got & ~too_large.check_motions(a, b)).any()
 
 
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_se2_clearance_steps_answer_as_fixed_steps_with_fewer_poses(seed: int) -> None:
+    """Stepping SE(2) motions by the clearance field (the default among walls) gives the
+    fixed steps' answers, except where a motion passes within a sweep margin of a wall
+    (two step placements may then differ), and places far fewer poses."""
+    rng = np.random.default_rng(seed)
+    world = generate_world("voronoi2d", int(rng.integers(0, 1000)))
+    traced = CollisionChecker.for_robot(world, "l-shape")
+    fixed = CollisionChecker.for_robot(world, "l-shape", CollisionConfig(trace=False))
+    x = traced.space.sample_uniform(4000, rng)
+    x = x[traced.check_states(x)][:400]
+    i, j = rng.integers(0, len(x), (2, 3000))
+    near = x[i] + rng.normal(0, 0.02, (len(i), 3)) * [1, 1, 10]
+    a, b = np.vstack([x[i], x[i]]), np.vstack([x[j], near])
+    got, want = traced.check_motions(a, b), fixed.check_motions(a, b)
+    assert got.any() and not got.all()
+    differ = np.flatnonzero(got != want)
+    assert differ.size <= 0.01 * len(a)
+    step = traced.resolution / 8
+    for m in differ:  # every disagreement is a close call: some pose is within the margin
+        k = max(math.ceil(float(traced.space.distance(a[m], b[m])) / step), 1)
+        poses = traced.space.interpolate(a[m][None, None], b[m][None, None], (np.arange(k + 1) / k)[None])[0]
+        assert not traced._valid(poses).all()
+    assert traced.stats.motion_states_checked < 0.5 * fixed.stats.motion_states_checked
+
+
 def test_se3_body_rotates_with_quaternion() -> None:
     world = BoxWorld(np.array([[0.0, 1]] * 3), [[0.6, 0.0, 0.0]], [[0.7, 1.0, 1.0]])
     rod = RigidBody(np.array([[0.0, 0, 0], [0.1, 0, 0], [0.2, 0, 0]]), np.zeros(3), "rod")

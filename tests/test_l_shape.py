@@ -342,3 +342,39 @@ def test_the_oracle_catches_a_checker_that_forgets_an_arm() -> None:
     assert result.success
     poses = dense_poses(broken.space, np.asarray(result.path), broken.resolution / 10)
     assert l_hits(world, good.robot, broken.space, poses).any()
+
+
+def test_motions_stepped_by_clearance_are_free_by_exact_polygons() -> None:
+    """Motions the default checker accepts among walls (stepped by the clearance field)
+    keep the exact L off the exact walls at every pose a quarter of the resolution
+    apart (shapely only); the same kernel told a Lipschitz bound four times too small
+    steps too far and accepts motions the oracle rejects, so the walk can fail."""
+    world = generate_world("voronoi2d", 6)
+    checker = CollisionChecker.for_robot(world, "l-shape")
+    assert checker._planar_traced
+    space, body = checker.space, checker.robot
+    rng = np.random.default_rng(6)
+    x = space.sample_uniform(6000, rng)
+    x = x[checker.check_states(x)]
+    i, j = rng.integers(0, len(x), (2, 4000))
+    close = space.distance(x[i], x[j]) < 0.3
+    a, b = x[i[close]][:1500], x[j[close]][:1500]
+    ok = checker.check_motions(a, b, endpoints_valid=True)
+    assert 100 < ok.sum() < len(a)
+    tree = shapely.STRtree(shapely.polygons(world.corners()))
+    step = checker.resolution / 4
+
+    def first_hit(pairs: np.ndarray) -> int | None:
+        for m in pairs:
+            if l_hits(world, body, space, dense_poses(space, np.array([a[m], b[m]]), step), tree).any():
+                return int(m)
+        return None
+
+    accepted = np.flatnonzero(ok)
+    assert first_hit(accepted) is None, "an accepted motion moves the L into a wall"
+    lengths = space.distance(a, b)
+    lipschitz = space.workspace_lipschitz(body.bounding_radius)
+    hit, _ = world.planar_motions_trace(a, b, lengths, body.centers, float(body.radii[0]), checker.sweep_margin,
+                                        lipschitz / 4)
+    too_far = np.flatnonzero(~hit & ~ok)
+    assert too_far.size and first_hit(too_far) is not None

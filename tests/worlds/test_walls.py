@@ -663,3 +663,36 @@ def test_wall_world_cannot_be_saved_as_a_grid(tmp_path) -> None:
     for name in ("w.yaml", "w.npz", "w"):
         with pytest.raises(CprmInputError, match="WallWorld"):
             save_world(world, tmp_path / name)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31), cells=st.sampled_from([16, 64, 256]))
+def test_clearance_field_bounds_free_radius_both_ways(seed: int, cells: int) -> None:
+    """The field a motion check steps by: at any point clear of the walls, inside the
+    bounds or a little outside, the field's cell value minus (plus) the point's offset
+    from the cell centre is at most (at least) the shapely free radius; at a point in a
+    wall the lower bound is not positive. At cell centres clear of the walls the field
+    is the free radius itself. (Inside overlapping walls the field, like
+    ``free_radius``, holds the deepest single wall's depth, not the union's.)"""
+    from cprm.worlds.wall_kernels import _field_clearance
+
+    rng = np.random.default_rng(seed)
+    world = random_walls(rng, 12)
+    world.field_cells = cells
+    field = world.clearance_field()
+    assert field.shape == (cells, cells)
+    points = np.vstack([rng.uniform(-0.05, 1.05, (300, 2)), near_wall_points(rng, world, 100, 0.01)])
+    truth = oracle_free_radius(world, points)
+    one_disc = np.zeros((1, 2))
+    assert (truth > 0).sum() > 100 and (truth <= 0).sum() > 10
+    for p, d in zip(points, truth):
+        low, high = _field_clearance(p[0], p[1], 1.0, 0.0, one_disc, field, world.bounds)
+        assert low <= max(d, 0.0) + 1e-9
+        if d > 0:
+            assert d <= high + 1e-9
+    centres = (np.arange(cells) + 0.5) / cells
+    k = rng.integers(0, cells, (200, 2))
+    at = oracle_free_radius(world, np.column_stack([centres[k[:, 0]], centres[k[:, 1]]]))
+    got = field[k[:, 0], k[:, 1]]
+    np.testing.assert_allclose(got[at > 0], at[at > 0], atol=1e-9)
+    assert np.all(got[at <= 0] <= 1e-9)
