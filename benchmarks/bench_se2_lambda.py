@@ -22,11 +22,8 @@ import argparse
 import numpy as np
 
 import harness
-from cprm.bench.preset import load_bench_preset
-from cprm.bench.problems import held_out_problems, training_world_seeds
 from cprm.bench.runner import method_config, one_thread, run_roadmap, run_seed
 from cprm.collision import CollisionChecker
-from cprm.learning.model import load_model
 from cprm.planners.registry import METHODS
 
 
@@ -40,10 +37,7 @@ def main() -> None:
     ap.add_argument("--model", default="voronoi2d-se2-compact")
     ap.add_argument("--methods", default="uniform,critical,critical-local")
     args = ap.parse_args()
-    preset = load_bench_preset("voronoi2d-se2")
-    model = load_model(args.model)
-    problems = held_out_problems(preset.family, args.problems, args.seed, preset.params,
-                                 training_world_seeds([model]), preset.robot)
+    preset, model, problems = harness.se2_tuning_problems(args.problems, args.seed, args.model)
     checkers = [CollisionChecker.for_robot(p.world, preset.robot) for p in problems]
     methods = args.methods.split(",")
     plan: list[tuple[str, float | None, list[int]]] = []

@@ -15,11 +15,8 @@ from __future__ import annotations
 import argparse
 
 import harness
-from cprm.bench.preset import load_bench_preset
-from cprm.bench.problems import held_out_problems, training_world_seeds
 from cprm.bench.runner import method_config, one_thread, run_roadmap, run_seed
 from cprm.collision import CollisionChecker, CollisionConfig
-from cprm.learning.model import load_model
 
 PHASES = ("prepare", "sample", "predict", "connect", "query")
 
@@ -29,10 +26,7 @@ def main() -> None:
     ap.add_argument("--problems", type=int, default=5)
     ap.add_argument("--seed", type=int, default=2)
     args = ap.parse_args()
-    preset = load_bench_preset("voronoi2d-se2")
-    model = load_model(preset.models["critical"])
-    problems = held_out_problems(preset.family, args.problems, args.seed, preset.params,
-                                 training_world_seeds([model]), preset.robot)
+    preset, model, problems = harness.se2_tuning_problems(args.problems, args.seed)
     rows = []
     with one_thread():
         for mi, (method, n) in enumerate((("uniform", 16000), ("critical", 3000))):

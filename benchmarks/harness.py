@@ -58,3 +58,19 @@ def loadavg() -> str:
 
 def ok(flag: bool) -> str:
     return "ok" if flag else "MISS"
+
+
+def se2_tuning_problems(count: int, seed: int, model_name: str | None = None) -> tuple[Any, Any, list[Any]]:
+    """The ``voronoi2d-se2`` bench preset, a model (by default the one its ``critical``
+    uses) and ``count`` of its held-out problems under bench ``seed`` (the SE(2)
+    scripts use seeds apart from the benchmark's 0), skipping the model's training
+    worlds."""
+    from cprm.bench.preset import load_bench_preset
+    from cprm.bench.problems import held_out_problems, training_world_seeds
+    from cprm.learning.model import load_model
+
+    preset = load_bench_preset("voronoi2d-se2")
+    model = load_model(model_name or preset.models["critical"])
+    problems = held_out_problems(preset.family, count, seed, preset.params, training_world_seeds([model]),
+                                 preset.robot)
+    return preset, model, problems

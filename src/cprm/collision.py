@@ -178,10 +178,11 @@ class CollisionChecker:
         #: Clearance every valid state must have (0 for discrete checking): checked
         #: states along a motion are at most ``resolution`` apart, so every point of it
         #: lies within half of that, times the body's Lipschitz bound, of one of them.
+        #: How far a ball centre moves per unit of the metric, at most.
+        self._lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
         self.sweep_margin = 0.0
         if self.sweep == "conservative":
-            lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
-            self.sweep_margin = 0.5 * self.resolution * lipschitz
+            self.sweep_margin = 0.5 * self.resolution * self._lipschitz
         #: Sphere tracing applies to a ball robot that does not rotate, on a grid.
         #: Equal discs in SE(2) among walls: one compiled pass per batch of poses.
         self._planar = (isinstance(self.world, WallWorld) and isinstance(self.space, SE2Space)
@@ -394,7 +395,7 @@ class CollisionChecker:
             return
         hit, poses = self.world.planar_motions_trace(a[todo], b[todo], lengths[todo], self.robot.centers,
                                                      float(self.robot.radii[0]), self.sweep_margin,
-                                                     self.space.workspace_lipschitz(self.robot.bounding_radius))
+                                                     self._lipschitz)
         self.stats.motion_states_checked += poses
         alive[todo[hit]] = False
 
