@@ -4,8 +4,10 @@ Builds ``critical`` with the compact SE(2) model on held-out problems (bench see
 apart from the benchmark's) and re-checks the links from its critical states to every
 other state, split by what decides them:
 
-* the share rejected by the exact test of the segment the L's reference point sweeps
-  (:class:`cprm.collision.CollisionChecker`, before any pose is placed), and its time;
+* the share rejected by the exact segment tests before any pose is placed
+  (:meth:`cprm.collision.CollisionChecker.surely_collide`: the segment the L's
+  reference point sweeps, then chords of its arm tips' paths), and its time; and the
+  share the reference segment alone rejects;
 * the rest, checked pose by pose: how many are free, and the time and poses spent on
   all of them and on the free ones alone (a free motion is checked along its whole
   length), stepped by clearance (the default) and by fixed steps of the resolution
@@ -41,12 +43,15 @@ def main() -> None:
             c = len(planner.critical_)
             i, j = planner._critical_pairs(roadmap, c)  # the links the build checked
             a, b = roadmap.nodes[i], roadmap.nodes[j]
+            lengths = checker.space.distance(a, b)
             t0 = time.perf_counter()
-            hit = problem.world.segments_near(a[:, :2], b[:, :2], checker.reference_disc)
+            hit = checker.surely_collide(a, b, lengths)
             t_segment = time.perf_counter() - t0
+            reference = problem.world.segments_near(a[:, :2], b[:, :2], checker.reference_disc)
             a, b = a[~hit], b[~hit]
             fixed = CollisionChecker.for_robot(problem.world, preset.robot, CollisionConfig(trace=False))
-            row: list[object] = [k, c, len(i), f"{hit.mean():.0%}", f"{t_segment:.2f}", len(a)]
+            row: list[object] = [k, c, len(i), f"{reference.mean():.0%}", f"{hit.mean():.0%}", f"{t_segment:.2f}",
+                                 len(a)]
             times = []
             for check in (checker, fixed):
                 check.prepare()
@@ -65,7 +70,8 @@ def main() -> None:
     columns = ["free", "left s", "left poses", "free s", "free poses"]
     print(harness.table(f"global links of critical at n = {args.n}, bench seed {args.seed} "
                         f"(stepped by clearance | fixed steps)",
-                        ["problem", "critical", "links", "segment-rejected", "segment s", "left", *columns,
+                        ["problem", "critical", "links", "segment-rejected", "pretest-rejected", "pretest s", "left",
+                         *columns,
                          *(f"{c} (fixed)" for c in columns), "fixed/traced"], rows))
 
 

@@ -169,16 +169,21 @@ def test_rigid_se2_body_matches_per_disc_reference(seed: int) -> None:
 
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 2**31))
-def test_reference_segment_test_changes_no_se2_motion_answer(seed: int) -> None:
+def test_segment_pretests_change_no_se2_motion_answer(seed: int) -> None:
     """Among walls, SE(2) motions are first rejected by the segment their reference point
-    sweeps; the answers equal the raked sweep's alone, over short and long motions."""
+    sweeps and, when long, by the chords of their arm tips' paths; the answers equal the
+    raked sweep's alone, over short and long motions, and the chords reject motions the
+    reference segment lets through."""
     rng = np.random.default_rng(seed)
     world = generate_world("voronoi2d", int(rng.integers(0, 1000)))
     fixed = CollisionConfig(trace=False)
     checker = CollisionChecker.for_robot(world, "l-shape", fixed)
-    assert checker._reference_disc > 0
+    assert checker._reference_disc > 0 and len(checker._chord_discs) == 2
     raked_only = CollisionChecker.for_robot(world, "l-shape", fixed)
     raked_only._reference_disc = 0.0
+    raked_only._chord_discs = np.zeros((0, 2))
+    segment_only = CollisionChecker.for_robot(world, "l-shape", fixed)
+    segment_only._chord_discs = np.zeros((0, 2))
     x = checker.space.sample_uniform(4000, rng)
     x = x[checker.check_states(x)][:400]
     i, j = rng.integers(0, len(x), (2, 3000))
@@ -186,8 +191,10 @@ def test_reference_segment_test_changes_no_se2_motion_answer(seed: int) -> None:
     a, b = np.vstack([x[i], x[i]]), np.vstack([x[j], near])
     got = checker.check_motions(a, b)
     np.testing.assert_array_equal(got, raked_only.check_motions(a, b))
+    np.testing.assert_array_equal(got, segment_only.check_motions(a, b))
     assert checker.stats.segment_tests > 0 and got.any() and not got.all()
-    assert checker.stats.motion_states_checked < raked_only.stats.motion_states_checked
+    assert (checker.stats.motion_states_checked < segment_only.stats.motion_states_checked
+            < raked_only.stats.motion_states_checked)
     # the motions probe the radius: twice a disc's radius (the L's width) rejects free ones
     too_large = CollisionChecker.for_robot(world, "l-shape", fixed)
     too_large._reference_disc = 2 * float(too_large.robot.radii[0])

@@ -144,6 +144,17 @@ def bisection_rounds(width: int, rake: int) -> list[NDArray[np.intp]]:
     return [slots[level == v] for v in np.unique(level)]
 
 
+def extreme_discs(centers: FloatArray) -> FloatArray:
+    """Body-frame centres ``[K, 2]`` of the discs farthest along each body axis (+x, -x,
+    +y, -y), without repeats, keeping those at least half as far from the reference
+    point as the farthest disc: the ones whose swept chords
+    :meth:`CollisionChecker.check_motions` tests before placing poses."""
+    reach = np.linalg.norm(centers, axis=1)
+    picks = {int(np.argmax(sign * centers[:, axis])) for axis in (0, 1) for sign in (1.0, -1.0)}
+    keep = sorted(k for k in picks if reach[k] >= 0.5 * reach.max() and reach[k] > 0)
+    return centers[keep].astype(np.float64)
+
+
 class CollisionChecker:
     """Checks states and motions of ``robot`` (default: a point) in ``world`` over ``space``."""
 
@@ -196,9 +207,18 @@ class CollisionChecker:
         #: linearly), so a motion whose segment passes within this radius of a wall
         #: collides: one exact segment test rejects it before any pose is placed.
         self._reference_disc = 0.0
+        #: Body offsets of the discs whose swept chords are tested too: the farthest along
+        #: each body axis, where they reach at least half as far as the farthest disc
+        #: (discs nearer the reference point add little to its segment's test). For the
+        #: L, its two arm tips. Only motions of at least twice the body's reach have them
+        #: tested: shorter ones cost the clearance steps a few poses, fewer than the chords.
+        self._chord_discs = np.zeros((0, 2))
+        self._chords_from = 0.0
         if self._planar and self.sweep != "discrete":
             inner = float(np.max(self.robot.radii - np.linalg.norm(self.robot.centers, axis=1)))
             self._reference_disc = max(inner, 0.0) * (1 - 1e-9)  # never rejects what the sweep would accept
+            self._chord_discs = extreme_discs(self.robot.centers)
+            self._chords_from = 2.0 * float(np.max(np.linalg.norm(self.robot.centers, axis=1)))
         self._traced = (self.sweep == "conservative" and config.trace and isinstance(self.world, GridWorld)
                         and len(self.robot.radii) == 1 and not np.any(self.robot.centers)
                         and self.space.dim == self.space.workspace_dim)
@@ -327,17 +347,26 @@ class CollisionChecker:
         elif self._traced:
             self._trace_motions(a, b, lengths, alive)
         else:
-            if self._reference_disc > 0:
-                assert isinstance(self.world, WallWorld)
+            if self._reference_disc > 0 or len(self._chord_discs):
                 todo = np.flatnonzero(alive)
                 self.stats.segment_tests += todo.size
-                alive[todo] = ~self.world.segments_near(a[todo, :2], b[todo, :2], self._reference_disc)
+                alive[todo] = ~self.surely_collide(a[todo], b[todo], lengths[todo])
             if self._planar_traced:
                 self._trace_planar_motions(a, b, lengths, alive)
             else:
                 self._raked_motions(a, b, lengths, alive)
         self.stats.motions_invalid += int(m - alive.sum())
         return alive
+
+    def surely_collide(self, a: FloatArray, b: FloatArray, lengths: FloatArray) -> BoolArray:
+        """``True`` where SE(2) motions among walls (of metric ``lengths``) are proved to
+        collide by exact segment tests, before any pose is placed: the segment the
+        reference point sweeps and, for motions of at least twice the body's reach, the
+        chords of the arm tips' paths (``False`` everywhere for other checkers)."""
+        if not isinstance(self.world, WallWorld) or not (self._reference_disc > 0 or len(self._chord_discs)):
+            return np.zeros(len(a), dtype=bool)
+        return self.world.planar_motions_surely_collide(a, b, lengths, self._reference_disc, self._chord_discs,
+                                                        float(self.robot.radii[0]), self._chords_from)
 
     def motion_is_valid(self, a: tuple[float, ...], b: tuple[float, ...]) -> bool:
         """One motion between valid states, in plain Python where the sweep is ``exact``

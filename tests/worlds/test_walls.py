@@ -297,6 +297,47 @@ def test_segments_near_equals_shapely_distance(seed: int, radius: float) -> None
     assert got.any() and not got.all()
 
 
+def _tip_paths(a: np.ndarray, b: np.ndarray, tip: np.ndarray, samples: int) -> np.ndarray:
+    """Centres ``[M, samples, 2]`` of a disc at body offset ``tip`` along SE(2) motions
+    ``a -> b`` (x, y linear, heading along the short arc)."""
+    t = np.linspace(0.0, 1.0, samples)[None, :, None]
+    dth = (b[:, 2] - a[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    th = a[:, None, 2] + t[..., 0] * dth[:, None]
+    p = a[:, None, :2] + t * (b[:, None, :2] - a[:, None, :2])
+    return p + np.stack([np.cos(th) * tip[0] - np.sin(th) * tip[1], np.sin(th) * tip[0] + np.cos(th) * tip[1]], -1)
+
+
+@settings(max_examples=5, deadline=None)
+@given(seed=st.integers(0, 2**31))
+def test_chord_tests_flag_only_motions_whose_discs_meet_a_wall(seed: int) -> None:
+    """The chord tests of SE(2) motions flag a motion only where an arm-tip disc, placed
+    densely along it, comes within its radius of a wall (shapely); they flag most of
+    those; and the plain chord of a turning motion, without the bound on the arc's
+    departure from it, would flag free ones, so the dense check can tell."""
+    rng = np.random.default_rng(seed)
+    world = random_walls(rng, 12)
+    tips = RigidBody.l_shape().centers[[10, 19]]
+    radius = 0.0115
+    a = np.column_stack([rng.uniform(0.05, 0.95, (500, 2)), rng.uniform(-math.pi, math.pi, 500)])
+    b = np.column_stack([a[:, :2] + rng.normal(0.0, 0.15, (500, 2)), rng.uniform(-math.pi, math.pi, 500)])
+    lengths = SE2Space(UNIT).distance(a, b)
+    got = world.planar_motions_surely_collide(a, b, lengths, 0.0, tips, radius, 0.0)
+    union = wall_union(world)
+    samples = 600
+    least = np.full(len(a), np.inf)
+    for k, tip in enumerate(tips):
+        path = _tip_paths(a, b, tip, samples)
+        gap = np.linalg.norm(np.diff(path, axis=1), axis=-1).max(axis=1)
+        d = shapely.distance(union, shapely.points(path.reshape(-1, 2))).reshape(len(a), samples).min(axis=1)
+        least = np.minimum(least, d - gap / 2)  # a disc between two samples lies within half a gap of one
+        if k == 0:
+            naive = world.segments_near(path[:, 0], path[:, -1], radius) & (d > radius + gap / 2)
+    assert not (got & (least > radius)).any()
+    touching = least <= 0.5 * radius
+    assert got.any() and got[touching].mean() >= 0.5
+    assert naive.any()
+
+
 def test_segments_near_without_walls_is_false() -> None:
     empty = WallWorld(UNIT, np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)))
     assert not empty.segments_near(np.zeros((3, 2)), np.ones((3, 2)), 0.1).any()

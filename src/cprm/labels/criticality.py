@@ -132,7 +132,7 @@ class _ShortcutCache:
             fresh = fresh[self.keys[pos] != fresh]
         if fresh.size:
             ok = self._check(fresh)
-            keys_all = np.concatenate([self.keys, fresh])
+            keys_all = np.concatenate([self.keys, fresh]).astype(np.int64, copy=False)
             order = np.argsort(keys_all, kind="stable")
             self.keys, self.valid = keys_all[order], np.concatenate([self.valid, ok])[order]
         return self.valid[np.searchsorted(self.keys, keys)]

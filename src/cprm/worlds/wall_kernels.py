@@ -165,18 +165,21 @@ def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray,
     g = field.shape[0]
     hx = (bounds[0, 1] - bounds[0, 0]) / g
     hy = (bounds[1, 1] - bounds[1, 0]) / g
+    sx = 1.0 / hx  # multiplied, not divided, per disc
+    sy = 1.0 / hy
     low = np.inf
     high = np.inf
     for b in range(body.shape[0]):
-        x = x0 + c * body[b, 0] - s * body[b, 1]
-        y = y0 + s * body[b, 0] + c * body[b, 1]
-        i = min(max(int((x - bounds[0, 0]) / hx), 0), g - 1)
-        j = min(max(int((y - bounds[1, 0]) / hy), 0), g - 1)
-        ex = x - (bounds[0, 0] + (i + 0.5) * hx)
-        ey = y - (bounds[1, 0] + (j + 0.5) * hy)
+        x = x0 + c * body[b, 0] - s * body[b, 1] - bounds[0, 0]
+        y = y0 + s * body[b, 0] + c * body[b, 1] - bounds[1, 0]
+        i = min(max(int(x * sx), 0), g - 1)
+        j = min(max(int(y * sy), 0), g - 1)
+        ex = x - (i + 0.5) * hx
+        ey = y - (j + 0.5) * hy
         off = np.sqrt(ex * ex + ey * ey)
-        low = min(low, field[i, j] - off)
-        high = min(high, field[i, j] + off)
+        v = field[i, j]
+        low = min(low, v - off)
+        high = min(high, v + off)
     return low, high
 
 
@@ -251,9 +254,9 @@ def _point_segment_sq(px: float, py: float, ax: float, ay: float, dx: float, dy:
 
 
 @numba.njit(cache=True, nogil=True)
-def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, centers: np.ndarray, dirs: np.ndarray,
-                        half: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """``True`` where the segment ``a[i] -> b[i]`` passes within ``radius`` of a wall.
+def _segment_near_walls(ax0: float, ay0: float, bx0: float, by0: float, radius: float, centers: np.ndarray,
+                        dirs: np.ndarray, half: np.ndarray, boxes: np.ndarray) -> bool:
+    """Whether the segment ``a -> b`` passes within ``radius`` of a wall.
 
     Exact: in a wall's frame the segment either crosses the rectangle (slab clipping)
     or its distance is attained at one of its end points or at one of the rectangle's
@@ -261,56 +264,162 @@ def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, centers: np
     axis-aligned box ``boxes[j] = (xmin, ymin, xmax, ymax)`` grown by ``radius`` misses
     the segment's, or when its bounding circle is out of reach of the segment.
     """
+    r2 = radius * radius
+    x_lo = min(ax0, bx0) - radius
+    x_hi = max(ax0, bx0) + radius
+    y_lo = min(ay0, by0) - radius
+    y_hi = max(ay0, by0) + radius
+    for j in range(centers.shape[0]):
+        if boxes[j, 0] > x_hi or boxes[j, 2] < x_lo or boxes[j, 1] > y_hi or boxes[j, 3] < y_lo:
+            continue
+        ux = dirs[j, 0]
+        uy = dirs[j, 1]
+        hs = half[j, 0]
+        ht = half[j, 1]
+        # the segment in the wall's frame: p + t d, t in [0, 1]
+        ax = ax0 - centers[j, 0]
+        ay = ay0 - centers[j, 1]
+        bx = bx0 - centers[j, 0]
+        by = by0 - centers[j, 1]
+        ps = ax * ux + ay * uy
+        pt = -ax * uy + ay * ux
+        ds = (bx * ux + by * uy) - ps
+        dt = (-bx * uy + by * ux) - pt
+        reach = np.sqrt(hs * hs + ht * ht) + radius
+        if _point_segment_sq(0.0, 0.0, ps, pt, ds, dt) > reach * reach:
+            continue
+        # slab clipping against [-hs, hs] x [-ht, ht]
+        lo = 0.0
+        hi = 1.0
+        for p0, d, h in ((ps, ds, hs), (pt, dt, ht)):
+            if d == 0.0:
+                if abs(p0) > h:
+                    hi = -1.0
+            else:
+                t0 = (-h - p0) / d
+                t1 = (h - p0) / d
+                lo = max(lo, min(t0, t1))
+                hi = min(hi, max(t0, t1))
+        if lo <= hi:
+            return True
+        best = np.inf
+        for qs, qt in ((ps, pt), (ps + ds, pt + dt)):
+            gs = max(abs(qs) - hs, 0.0)
+            gt = max(abs(qt) - ht, 0.0)
+            best = min(best, gs * gs + gt * gt)
+        for cs, ct in ((hs, ht), (-hs, ht), (-hs, -ht), (hs, -ht)):
+            best = min(best, _point_segment_sq(cs, ct, ps, pt, ds, dt))
+        if best <= r2:
+            return True
+    return False
+
+
+@numba.njit(cache=True, nogil=True)
+def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, centers: np.ndarray, dirs: np.ndarray,
+                        half: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """``True`` where the segment ``a[i] -> b[i]`` passes within ``radius`` of a wall
+    (exact, :func:`_segment_near_walls`)."""
     m = a.shape[0]
     out = np.zeros(m, dtype=np.bool_)
-    r2 = radius * radius
     for i in range(m):
-        x_lo = min(a[i, 0], b[i, 0]) - radius
-        x_hi = max(a[i, 0], b[i, 0]) + radius
-        y_lo = min(a[i, 1], b[i, 1]) - radius
-        y_hi = max(a[i, 1], b[i, 1]) + radius
-        for j in range(centers.shape[0]):
-            if boxes[j, 0] > x_hi or boxes[j, 2] < x_lo or boxes[j, 1] > y_hi or boxes[j, 3] < y_lo:
-                continue
-            ux = dirs[j, 0]
-            uy = dirs[j, 1]
-            hs = half[j, 0]
-            ht = half[j, 1]
-            # the segment in the wall's frame: p + t d, t in [0, 1]
-            ax = a[i, 0] - centers[j, 0]
-            ay = a[i, 1] - centers[j, 1]
-            bx = b[i, 0] - centers[j, 0]
-            by = b[i, 1] - centers[j, 1]
-            ps = ax * ux + ay * uy
-            pt = -ax * uy + ay * ux
-            ds = (bx * ux + by * uy) - ps
-            dt = (-bx * uy + by * ux) - pt
-            reach = np.sqrt(hs * hs + ht * ht) + radius
-            if _point_segment_sq(0.0, 0.0, ps, pt, ds, dt) > reach * reach:
-                continue
-            # slab clipping against [-hs, hs] x [-ht, ht]
-            lo = 0.0
-            hi = 1.0
-            for p0, d, h in ((ps, ds, hs), (pt, dt, ht)):
-                if d == 0.0:
-                    if abs(p0) > h:
-                        hi = -1.0
-                else:
-                    t0 = (-h - p0) / d
-                    t1 = (h - p0) / d
-                    lo = max(lo, min(t0, t1))
-                    hi = min(hi, max(t0, t1))
-            if lo <= hi:
+        out[i] = _segment_near_walls(a[i, 0], a[i, 1], b[i, 0], b[i, 1], radius, centers, dirs, half, boxes)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _field_low(x: float, y: float, field: np.ndarray, bounds: np.ndarray) -> float:
+    """A lower bound on the distance from ``(x, y)`` to the walls and bounds: the field
+    at its cell minus its offset from the cell's centre (see :func:`_field_clearance`)."""
+    g = field.shape[0]
+    hx = (bounds[0, 1] - bounds[0, 0]) / g
+    hy = (bounds[1, 1] - bounds[1, 0]) / g
+    i = min(max(int((x - bounds[0, 0]) / hx), 0), g - 1)
+    j = min(max(int((y - bounds[1, 0]) / hy), 0), g - 1)
+    ex = x - (bounds[0, 0] + (i + 0.5) * hx)
+    ey = y - (bounds[1, 0] + (j + 0.5) * hy)
+    return field[i, j] - np.sqrt(ex * ex + ey * ey)
+
+
+@numba.njit(cache=True, nogil=True)
+def _segment_far(low_a: float, low_b: float, length: float, radius: float) -> bool:
+    """Whether a segment of ``length`` whose ends lie at least ``low_a`` and ``low_b``
+    from every wall stays farther than ``radius`` from them: its point at fraction
+    ``t`` lies at least ``max(low_a - t length, low_b - (1 - t) length)`` away, whose
+    least over ``t`` is the largest of the three bounds below."""
+    return max(0.5 * (low_a + low_b - length), low_a - length, low_b - length) > radius
+
+
+@numba.njit(cache=True, nogil=True)
+def planar_motions_sure_hits(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, reference: float,
+                             offsets: np.ndarray, radius: float, chords_from: float, field: np.ndarray,
+                             bounds: np.ndarray, centers: np.ndarray, dirs: np.ndarray, half: np.ndarray,
+                             boxes: np.ndarray) -> np.ndarray:
+    """``True`` where the SE(2) motion ``a[m] -> b[m]`` certainly collides, found by
+    exact segment tests before any pose is placed.
+
+    The reference point moves along the segment ``a -> b`` (SE(2) interpolates x and y
+    linearly), so a segment within ``reference`` (the largest disc about it inside the
+    body) of a wall means a hit. A disc centred at body offset ``o`` (``|o| = rho``)
+    moves along an arc-like curve; over a stretch of the motion that turns by
+    ``delta`` it stays within ``rho delta^2 / 8`` of the chord between its ends at
+    equal fractions (the curve minus the chord vanishes at both ends and its second
+    derivative has norm ``rho delta^2``). A chord within ``radius - rho delta^2 / 8``
+    of a wall therefore puts the disc within ``radius`` of it at some pose. Each disc's
+    motion is cut into stretches turning by at most ``sqrt(4 radius / rho)``, so the
+    tested radius never drops below half the disc's. Only motions of metric
+    ``lengths`` of at least ``chords_from`` have their chords tested (shorter ones cost
+    the clearance steps a few poses, fewer than the chords would). A segment whose ends the
+    clearance ``field`` (over ``bounds``) puts far enough from every wall
+    (:func:`_segment_far`) skips the exact test.
+    """
+    m = a.shape[0]
+    out = np.zeros(m, dtype=np.bool_)
+    for i in range(m):
+        dx = b[i, 0] - a[i, 0]
+        dy = b[i, 1] - a[i, 1]
+        if reference > 0.0 and not _segment_far(_field_low(a[i, 0], a[i, 1], field, bounds),
+                                                _field_low(b[i, 0], b[i, 1], field, bounds),
+                                                np.sqrt(dx * dx + dy * dy), reference):
+            if _segment_near_walls(a[i, 0], a[i, 1], b[i, 0], b[i, 1], reference, centers, dirs, half, boxes):
                 out[i] = True
-                break
-            best = np.inf
-            for qs, qt in ((ps, pt), (ps + ds, pt + dt)):
-                gs = max(abs(qs) - hs, 0.0)
-                gt = max(abs(qt) - ht, 0.0)
-                best = min(best, gs * gs + gt * gt)
-            for cs, ct in ((hs, ht), (-hs, ht), (-hs, -ht), (hs, -ht)):
-                best = min(best, _point_segment_sq(cs, ct, ps, pt, ds, dt))
-            if best <= r2:
+                continue
+        dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        if lengths[i] < chords_from:
+            continue
+        for k in range(offsets.shape[0]):
+            ox = offsets[k, 0]
+            oy = offsets[k, 1]
+            rho = np.sqrt(ox * ox + oy * oy)
+            pieces = 1
+            if rho > 0.0:
+                pieces = max(int(np.ceil(abs(dth) / np.sqrt(4.0 * radius / rho))), 1)
+            delta = abs(dth) / pieces
+            tested = radius - rho * delta * delta / 8.0
+            tested *= 1.0 - 1e-9  # rounding never turns a miss into a hit
+            c = np.cos(a[i, 2])
+            s = np.sin(a[i, 2])
+            x0 = a[i, 0] + c * ox - s * oy
+            y0 = a[i, 1] + s * ox + c * oy
+            low0 = _field_low(x0, y0, field, bounds)
+            hit = False
+            for q in range(1, pieces + 1):
+                f = q / pieces
+                th = a[i, 2] + f * dth
+                c = np.cos(th)
+                s = np.sin(th)
+                x1 = a[i, 0] + f * dx + c * ox - s * oy
+                y1 = a[i, 1] + f * dy + s * ox + c * oy
+                low1 = _field_low(x1, y1, field, bounds)
+                ex = x1 - x0
+                ey = y1 - y0
+                if (not _segment_far(low0, low1, np.sqrt(ex * ex + ey * ey), tested)
+                        and _segment_near_walls(x0, y0, x1, y1, tested, centers, dirs, half, boxes)):
+                    hit = True
+                    break
+                x0 = x1
+                y0 = y1
+                low0 = low1
+            if hit:
                 out[i] = True
                 break
     return out

@@ -25,6 +25,7 @@ from cprm.worlds.wall_kernels import (
     discs_hit_walls,
     planar_bodies_hit_walls,
     planar_motions_hit_walls,
+    planar_motions_sure_hits,
     planar_motions_trace_walls,
     segments_near_walls,
     signed_distances,
@@ -240,6 +241,22 @@ class WallWorld(World):
                                           float(radius), float(margin), float(lipschitz), self.clearance_field(),
                                           self.centers, self.dirs, self.half, self.bounds, self.bucket_cells,
                                           starts, walls)
+
+    def planar_motions_surely_collide(self, a: FloatArray, b: FloatArray, lengths: FloatArray, reference: float,
+                                      offsets: FloatArray, radius: float, chords_from: float) -> BoolArray:
+        """``True`` where the SE(2) motion ``a[m] -> b[m]`` certainly meets a wall, by
+        exact tests of the segment its reference point sweeps (``reference``: the disc
+        about that point inside the body) and, for motions of metric ``lengths`` of at
+        least ``chords_from``, of chords of the paths of discs of ``radius`` at body
+        ``offsets`` (:func:`~cprm.worlds.wall_kernels.planar_motions_sure_hits`)."""
+        if self.n_walls == 0:
+            return np.zeros(len(a), dtype=bool)
+        return planar_motions_sure_hits(np.ascontiguousarray(a, dtype=np.float64),
+                                        np.ascontiguousarray(b, dtype=np.float64),
+                                        np.ascontiguousarray(lengths, dtype=np.float64), float(reference),
+                                        np.ascontiguousarray(offsets, dtype=np.float64).reshape(-1, 2),
+                                        float(radius), float(chords_from), self.clearance_field(), self.bounds,
+                                        self.centers, self.dirs, self.half, self.boxes)
 
     def segments_near(self, a: FloatArray, b: FloatArray, radius: float) -> BoolArray:
         """``True`` where a disc of ``radius`` swept along the segment ``a[i] -> b[i]``
