@@ -373,7 +373,7 @@ def test_motions_stepped_by_clearance_are_free_by_exact_polygons() -> None:
     accepted = np.flatnonzero(ok)
     assert first_hit(accepted) is None, "an accepted motion moves the L into a wall"
     lengths = space.distance(a, b)
-    lipschitz = space.workspace_lipschitz(body.bounding_radius)
+    lipschitz = np.array([space.workspace_lipschitz(r) for r in np.linalg.norm(body.centers, axis=1)])
     hit, _ = world.planar_motions_trace(a, b, lengths, body.centers, float(body.radii[0]), checker.sweep_margin,
                                         lipschitz / 4)
     too_far = np.flatnonzero(~hit & ~ok)

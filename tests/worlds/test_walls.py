@@ -727,8 +727,10 @@ def test_clearance_field_bounds_free_radius_both_ways(seed: int, cells: int) -> 
     one_disc = np.zeros((1, 2))
     assert (truth > 0).sum() > 100 and (truth <= 0).sum() > 10
     for p, d in zip(points, truth):
-        low, high = _field_clearance(p[0], p[1], 1.0, 0.0, one_disc, field, world.bounds)
+        low, high, step = _field_clearance(p[0], p[1], 1.0, 0.0, one_disc, np.array([0.5]), 0.01, field,
+                                           world.bounds)
         assert low <= max(d, 0.0) + 1e-9
+        assert step == pytest.approx((low - 0.01) * 0.5)  # the metric the disc's clearance allows
         if d > 0:
             assert d <= high + 1e-9
     centres = (np.arange(cells) + 0.5) / cells

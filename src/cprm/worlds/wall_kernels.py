@@ -156,12 +156,15 @@ def planar_motions_hit_walls(a: np.ndarray, b: np.ndarray, t: np.ndarray, body: 
 
 
 @numba.njit(cache=True, nogil=True)
-def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray, field: np.ndarray,
-                     bounds: np.ndarray) -> tuple[float, float]:
+def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray, reach: np.ndarray, radius: float,
+                     field: np.ndarray, bounds: np.ndarray) -> tuple[float, float, float]:
     """Bounds on the least distance from the body's disc centres at pose ``(x0, y0)``,
     heading ``(c, s)``, to the walls and bounds: the field is 1-Lipschitz, so its value
     at a centre's cell minus (plus) the centre's offset from the cell's centre bounds
-    the centre's own from below (above)."""
+    the centre's own from below (above). Third, the metric distance the pose may move
+    before a disc of ``radius`` can touch: the least over discs of their clearance
+    bound beyond ``radius`` times ``reach[b]``, the metric per unit of that disc's own
+    movement (a disc nearer the reference point moves less as the body turns)."""
     g = field.shape[0]
     hx = (bounds[0, 1] - bounds[0, 0]) / g
     hy = (bounds[1, 1] - bounds[1, 0]) / g
@@ -169,6 +172,7 @@ def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray,
     sy = 1.0 / hy
     low = np.inf
     high = np.inf
+    step = np.inf
     for b in range(body.shape[0]):
         x = x0 + c * body[b, 0] - s * body[b, 1] - bounds[0, 0]
         y = y0 + s * body[b, 0] + c * body[b, 1] - bounds[1, 0]
@@ -180,33 +184,35 @@ def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray,
         v = field[i, j]
         low = min(low, v - off)
         high = min(high, v + off)
-    return low, high
+        step = min(step, (v - off - radius) * reach[b])
+    return low, high, step
 
 
 @numba.njit(cache=True, nogil=True)
 def planar_motions_trace_walls(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, body: np.ndarray, radius: float,
-                               margin: float, lipschitz: float, field: np.ndarray,
+                               margin: float, lipschitz: np.ndarray, field: np.ndarray,
                                centers: np.ndarray, dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray,
                                cells: int, starts: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, int]:
     """``True`` where the SE(2) motion ``a[m] -> b[m]`` (of metric length
     ``lengths[m]``, both ends valid with ``margin``) may collide, stepping by clearance;
     and the number of poses placed.
 
-    Each checked pose at arc length ``u`` certifies a free interval ``u +- rho``: with
-    ``field`` clearance ``c >= margin`` beyond the discs' ``radius``, ``rho = c /
-    lipschitz`` (no disc centre moves farther than ``lipschitz`` per unit of metric);
-    otherwise the exact test of discs of ``radius + margin`` (bucket arrays built for
-    that radius) must pass (a field bound from above that puts a disc inside a wall
-    fails the pose at once), and ``rho = margin / lipschitz``, the least any passing
-    pose certifies. The next pose sits at ``u + rho + margin / lipschitz``, so it
-    covers back to ``u + rho``: an accepted motion is free along its whole length, as
-    with fixed steps of ``2 margin / lipschitz`` (the checker's resolution), and in
-    open space the steps are far longer.
+    ``lipschitz[b]`` bounds how far disc ``b``'s centre moves per unit of metric (more
+    for discs farther from the reference point); ``L``, their largest. Each checked
+    pose at arc length ``u`` certifies a free interval ``u +- rho``: where every
+    disc's ``field`` clearance ``c_b`` beyond ``radius`` is at least ``margin``,
+    ``rho = min_b c_b / lipschitz[b]``; otherwise the exact test of discs of
+    ``radius + margin`` (bucket arrays built for that radius) must pass (a field bound
+    from above that puts a disc inside a wall fails the pose at once), and ``rho =
+    margin / L``, the least any passing pose certifies. The next pose sits at ``u + rho
+    + margin / L``, so it covers back to ``u + rho``: an accepted motion is free along
+    its whole length, as with fixed steps of ``2 margin / L`` (the checker's
+    resolution), and in open space the steps are far longer.
     """
     m = a.shape[0]
     out = np.zeros(m, dtype=np.bool_)
-    shrink = (1.0 - 1e-9) / lipschitz  # metric radius per unit of clearance, rounded down
-    least = margin * shrink  # the radius any pose that passes certifies
+    reach = (1.0 - 1e-9) / lipschitz  # metric per unit of each disc's clearance, rounded down
+    least = margin * reach.min()  # the radius any pose that passes certifies
     poses = 0
     for i in range(m):
         length = lengths[i]
@@ -214,11 +220,11 @@ def planar_motions_trace_walls(a: np.ndarray, b: np.ndarray, lengths: np.ndarray
         dy = b[i, 1] - a[i, 1]
         dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
         th = a[i, 2]
-        rho = max(_field_clearance(a[i, 0], a[i, 1], np.cos(th), np.sin(th), body, field, bounds)[0] - radius,
-                  margin) * shrink
+        rho = max(_field_clearance(a[i, 0], a[i, 1], np.cos(th), np.sin(th), body, reach, radius, field,
+                                   bounds)[2], least)
         th = b[i, 2]
-        rho_end = max(_field_clearance(b[i, 0], b[i, 1], np.cos(th), np.sin(th), body, field, bounds)[0] - radius,
-                      margin) * shrink
+        rho_end = max(_field_clearance(b[i, 0], b[i, 1], np.cos(th), np.sin(th), body, reach, radius, field,
+                                       bounds)[2], least)
         u = 0.0
         while True:
             if u + rho >= length - rho_end:
@@ -231,9 +237,9 @@ def planar_motions_trace_walls(a: np.ndarray, b: np.ndarray, lengths: np.ndarray
             y = a[i, 1] + f * dy
             c = np.cos(th)
             s = np.sin(th)
-            low, high = _field_clearance(x, y, c, s, body, field, bounds)
+            low, high, step = _field_clearance(x, y, c, s, body, reach, radius, field, bounds)
             if low - radius >= margin:
-                rho = (low - radius) * shrink
+                rho = step
             elif high <= radius * (1.0 - 1e-9) or _planar_body_hits(x, y, c, s, body, radius + margin, centers,
                                                                      dirs, half, bounds, cells, starts, walls):
                 out[i] = True
