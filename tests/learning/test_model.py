@@ -9,10 +9,11 @@ import pytest
 import torch
 
 from cprm.errors import CprmInputError
-from cprm.learning.features import state_width
+from cprm.learning.features import empty_patches, state_width
 from cprm.learning.model import CriticalityModel, load_model, shipped_models
 from cprm.learning.preset import load_preset
 from cprm.worlds import BoxWorld, generate_world
+from cprm.worlds.walls import WallWorld
 
 #: One wall x in [0.45, 0.55] with a gap y in (0.4, 0.6), in the unit square.
 WALL = BoxWorld(np.array([[0.0, 1.0], [0.0, 1.0]]), np.array([[0.45, 0.0], [0.45, 0.6]]), np.array([[0.55, 0.4], [0.55, 1.0]]))
@@ -107,3 +108,26 @@ def test_prediction_at_cell_centres_equals_prediction_of_the_states(name: str) -
     inputs = model.condition(world)
     np.testing.assert_allclose(model.predict_cells(world, inputs, tuple(index.T), centres),
                                model.predict(world, centres, inputs=inputs, log=True), rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["voronoi2d-se2-compact", "voronoi2d-se2"])
+def test_prediction_over_headings_equals_prediction_of_the_poses(name: str) -> None:
+    """predict_headings (the first layer's product with a position's patch computed once
+    for all its headings, with the numpy runtime; the conv net asks predict) answers
+    what predict answers pose by pose, positions with empty patches included."""
+    model = load_model(name)
+    full = generate_world("voronoi2d", seed=3)
+    one_wall = WallWorld(full.bounds, np.array([[0.1, 0.1]]), np.array([0.3]), np.array([[0.05, 0.01]]))
+    rng = np.random.default_rng(0)
+    positions = rng.uniform(0.0, 1.0, (300, 2))
+    headings = rng.uniform(-np.pi, np.pi, 7)
+    poses = np.column_stack([np.repeat(positions, 7, axis=0), np.tile(headings, len(positions))])
+    for world in (full, one_wall):
+        inputs = model.condition(world)
+        want = model.predict(world, poses, inputs=inputs, log=True)
+        got = model.predict_headings(world, inputs, positions, headings)
+        assert got.shape == (len(poses),)
+        np.testing.assert_allclose(got, want, atol=1e-5)
+        assert np.ptp(want.reshape(-1, 7), axis=1).max() > 1e-3  # the heading matters somewhere
+    empty = empty_patches(inputs, np.column_stack([positions, np.zeros(len(positions))]))
+    assert 10 < empty.sum() < len(positions)  # the one-wall world has empty patches

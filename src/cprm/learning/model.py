@@ -185,6 +185,46 @@ class CriticalityModel:
             return raw
         return np.maximum(np.expm1(raw), 0.0)
 
+    def predict_headings(self, world: World, inputs: WorldInputs, positions: NDArray[np.float64],
+                         headings: NDArray[np.float64], timings: dict[str, float] | None = None) -> NDArray[np.float64]:
+        """log(1 + criticality) of every pose ``(positions[p], headings[h])``, position-major
+        (``float[P * H]``), for an SE(2) model.
+
+        A pose's features are its position's patch and offset, shared by all headings,
+        then (cos θ, sin θ). With the numpy runtime the first layer's product with the
+        shared part is computed once per position and the heading's part once per
+        heading, and the two are summed per pose, which is the same layer (up to float
+        rounding) at a fraction of its cost; other runtimes ask :meth:`predict`.
+        """
+        pos = np.asarray(positions, dtype=np.float64)
+        th = np.asarray(headings, dtype=np.float64)
+        if self.spec.orientation != "se2" or self.runtime != "numpy":
+            poses = np.column_stack([np.repeat(pos, len(th), axis=0), np.tile(th, len(pos))])
+            return self.predict(world, poses, inputs=inputs, timings=timings, log=True)
+        t0 = time.perf_counter()
+        at_zero = np.column_stack([pos, np.zeros(len(pos))])
+        empty = empty_patches(inputs, at_zero)
+        busy = np.flatnonzero(~empty)
+        shared = self.spec.size - 2  # the patch and the offset; (cos θ, sin θ) close the vector
+        feats = compute_features(inputs, at_zero[busy])[:, :shared]
+        t1 = time.perf_counter()
+        (w0, b0), rest = self._layers[0], self._layers[1:]
+        per_position = feats @ w0[:shared]
+        per_heading = np.column_stack([np.cos(th), np.sin(th)]).astype(np.float32) @ w0[shared:] + b0
+        raw = np.full((len(pos), len(th)), self.empty_value, dtype=np.float64)
+        step = max(PREDICT_CHUNK // max(len(th), 1), 1)
+        for lo in range(0, len(busy), step):
+            h = (per_position[lo : lo + step, None, :] + per_heading[None, :, :]).reshape(-1, w0.shape[1])
+            for w, b in rest:
+                np.maximum(h, 0.0, out=h)
+                h = h @ w
+                h += b
+            raw[busy[lo : lo + step]] = h[:, 0].reshape(-1, len(th))
+        if timings is not None:
+            timings["features"] = t1 - t0
+            timings["network"] = time.perf_counter() - t1
+        return raw.ravel()
+
     def predict_cells(self, world: World, inputs: WorldInputs, cells: tuple[NDArray[np.intp], ...],
                       centres: NDArray[np.float64], timings: dict[str, float] | None = None) -> NDArray[np.float64]:
         """log(1 + criticality) at the centres of grid cells ``cells`` (per-axis indices

@@ -177,8 +177,14 @@ def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: Wor
     states, shape = _lattice(centres, cell_shape, config.headings if se2 else None)
     free = checker.check_states(states)
     value = np.zeros(len(states))
-    if se2:  # headings are part of the input: ask about each pose
-        value[free] = _predict(model, checker, inputs, states[free], timings, log=True)
+    if se2:  # every heading of a position shares its patch: the model cuts it once
+        t: dict[str, float] = {}
+        t0 = time.perf_counter()
+        headings = states[: config.headings, 2]
+        value[free] = model.predict_headings(checker.world, inputs, centres, headings, t)[free]
+        timings["predict"] += time.perf_counter() - t0
+        timings["features"] += t.get("features", 0.0)
+        timings["network"] += t.get("network", 0.0)
     else:  # positions only: the model cuts each cell's patch once
         t: dict[str, float] = {}
         t0 = time.perf_counter()
