@@ -177,21 +177,16 @@ def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: Wor
     states, shape = _lattice(centres, cell_shape, config.headings if se2 else None)
     free = checker.check_states(states)
     value = np.zeros(len(states))
+    t: dict[str, float] = {}
+    t0 = time.perf_counter()
     if se2:  # every heading of a position shares its patch: the model cuts it once
-        t: dict[str, float] = {}
-        t0 = time.perf_counter()
         headings = states[: config.headings, 2]
         value[free] = model.predict_headings(checker.world, inputs, centres, headings, t)[free]
-        timings["predict"] += time.perf_counter() - t0
-        timings["features"] += t.get("features", 0.0)
-        timings["network"] += t.get("network", 0.0)
     else:  # positions only: the model cuts each cell's patch once
-        t: dict[str, float] = {}
-        t0 = time.perf_counter()
         value[free] = model.predict_cells(checker.world, inputs, tuple(a[free] for a in index), centres[free], t)
-        timings["predict"] += time.perf_counter() - t0
-        timings["features"] += t.get("features", 0.0)
-        timings["network"] += t.get("network", 0.0)
+    timings["predict"] += time.perf_counter() - t0
+    timings["features"] += t.get("features", 0.0)
+    timings["network"] += t.get("network", 0.0)
     grid, open_ = value.reshape(shape), free.reshape(shape)
     # Smoothing and peaks are over positions; in SE(2) the heading axis is periodic and
     # not smoothed, so a peak keeps the heading that lines the robot up.
