@@ -221,7 +221,7 @@ class CollisionChecker:
             inner = float(np.max(self.robot.radii - np.linalg.norm(self.robot.centers, axis=1)))
             self._reference_disc = max(inner, 0.0) * (1 - 1e-9)  # never rejects what the sweep would accept
             self._chord_discs = extreme_discs(self.robot.centers)
-            self._chords_from = 2.0 * float(np.max(np.linalg.norm(self.robot.centers, axis=1)))
+            self._chords_from = 2.0 * self.robot.bounding_radius
         self._traced = (self.sweep == "conservative" and config.trace and isinstance(self.world, GridWorld)
                         and len(self.robot.radii) == 1 and not np.any(self.robot.centers)
                         and self.space.dim == self.space.workspace_dim)
@@ -235,6 +235,11 @@ class CollisionChecker:
         if sweep == "exact" and not exact_ok:
             raise CprmInputError("sweep 'exact' needs a point robot among boxes; use 'conservative' here", field="sweep")
         return sweep
+
+    @property
+    def _has_pretests(self) -> bool:
+        """Whether SE(2) motions get the segment tests of :meth:`surely_collide`."""
+        return self._reference_disc > 0 or len(self._chord_discs) > 0
 
     @property
     def reference_disc(self) -> float:
@@ -350,7 +355,7 @@ class CollisionChecker:
         elif self._traced:
             self._trace_motions(a, b, lengths, alive)
         else:
-            if self._reference_disc > 0 or len(self._chord_discs):
+            if self._has_pretests:
                 todo = np.flatnonzero(alive)
                 self.stats.segment_tests += todo.size
                 alive[todo] = ~self.surely_collide(a[todo], b[todo], lengths[todo])
@@ -366,7 +371,7 @@ class CollisionChecker:
         collide by exact segment tests, before any pose is placed: the segment the
         reference point sweeps and, for motions of at least twice the body's reach, the
         chords of the arm tips' paths (``False`` everywhere for other checkers)."""
-        if not isinstance(self.world, WallWorld) or not (self._reference_disc > 0 or len(self._chord_discs)):
+        if not isinstance(self.world, WallWorld) or not self._has_pretests:
             return np.zeros(len(a), dtype=bool)
         return self.world.planar_motions_surely_collide(a, b, lengths, self._reference_disc, self._chord_discs,
                                                         float(self.robot.radii[0]), self._chords_from)

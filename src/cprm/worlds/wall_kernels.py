@@ -389,9 +389,9 @@ def planar_motions_sure_hits(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, 
             if _segment_near_walls(a[i, 0], a[i, 1], b[i, 0], b[i, 1], reference, centers, dirs, half, boxes):
                 out[i] = True
                 continue
-        dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
         if lengths[i] < chords_from:
             continue
+        dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
         for k in range(offsets.shape[0]):
             ox = offsets[k, 0]
             oy = offsets[k, 1]
