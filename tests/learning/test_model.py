@@ -114,7 +114,8 @@ def test_prediction_at_cell_centres_equals_prediction_of_the_states(name: str) -
 def test_prediction_over_headings_equals_prediction_of_the_poses(name: str) -> None:
     """predict_headings (the first layer's product with a position's patch computed once
     for all its headings, with the numpy runtime; the conv net asks predict) answers
-    what predict answers pose by pose, positions with empty patches included."""
+    what predict answers pose by pose, positions with empty patches included, and
+    with ``only`` answers those poses alone."""
     model = load_model(name)
     full = generate_world("voronoi2d", seed=3)
     one_wall = WallWorld(full.bounds, np.array([[0.1, 0.1]]), np.array([0.3]), np.array([[0.05, 0.01]]))
@@ -129,5 +130,11 @@ def test_prediction_over_headings_equals_prediction_of_the_poses(name: str) -> N
         assert got.shape == (len(poses),)
         np.testing.assert_allclose(got, want, atol=1e-5)
         assert np.ptp(want.reshape(-1, 7), axis=1).max() > 1e-3  # the heading matters somewhere
+        only = rng.random(len(poses)) < 0.3  # some positions keep no heading at all
+        masked = model.predict_headings(world, inputs, positions, headings, only=only)
+        np.testing.assert_allclose(masked[only], want[only], atol=1e-5)
+        assert np.all(masked[~only] == model.empty_value)
+    with pytest.raises(CprmInputError, match="one flag per pose"):
+        model.predict_headings(full, model.condition(full), positions, headings, only=only[:-1])
     empty = empty_patches(inputs, np.column_stack([positions, np.zeros(len(positions))]))
     assert 10 < empty.sum() < len(positions)  # the one-wall world has empty patches

@@ -186,40 +186,52 @@ class CriticalityModel:
         return np.maximum(np.expm1(raw), 0.0)
 
     def predict_headings(self, world: World, inputs: WorldInputs, positions: NDArray[np.float64],
-                         headings: NDArray[np.float64], timings: dict[str, float] | None = None) -> NDArray[np.float64]:
+                         headings: NDArray[np.float64], timings: dict[str, float] | None = None,
+                         only: NDArray[np.bool_] | None = None) -> NDArray[np.float64]:
         """log(1 + criticality) of every pose ``(positions[p], headings[h])``, position-major
-        (``float[P * H]``), for an SE(2) model.
+        (``float[P * H]``), for an SE(2) model; with ``only`` (``bool[P * H]``), of those
+        poses alone (the others hold :attr:`empty_value`).
 
         A pose's features are its position's patch and offset, shared by all headings,
         then (cos θ, sin θ). With the numpy runtime the first layer's product with the
         shared part is computed once per position and the heading's part once per
         heading, and the two are summed per pose, which is the same layer (up to float
-        rounding) at a fraction of its cost; other runtimes ask :meth:`predict`.
+        rounding) at a fraction of its cost; the later layers then run on the poses in
+        ``only`` (a field's lattice is mostly in collision for the L: about a quarter of
+        its poses are free). Other runtimes ask :meth:`predict`.
         """
         pos = np.asarray(positions, dtype=np.float64)
         th = np.asarray(headings, dtype=np.float64)
+        wanted = np.ones(len(pos) * len(th), dtype=bool) if only is None else np.asarray(only, dtype=bool)
+        if wanted.shape != (len(pos) * len(th),):
+            raise CprmInputError(f"only must hold one flag per pose ({len(pos) * len(th)}), got shape {wanted.shape}")
+        raw = np.full((len(pos), len(th)), self.empty_value, dtype=np.float64)
         if self.spec.orientation != "se2" or self.runtime != "numpy":
-            poses = np.column_stack([np.repeat(pos, len(th), axis=0), np.tile(th, len(pos))])
-            return self.predict(world, poses, inputs=inputs, timings=timings, log=True)
+            poses = np.column_stack([np.repeat(pos, len(th), axis=0), np.tile(th, len(pos))])[wanted]
+            raw.reshape(-1)[wanted] = self.predict(world, poses, inputs=inputs, timings=timings, log=True)
+            return raw.ravel()
         t0 = time.perf_counter()
+        wanted = wanted.reshape(len(pos), len(th))
         at_zero = np.column_stack([pos, np.zeros(len(pos))])
-        empty = empty_patches(inputs, at_zero)
-        busy = np.flatnonzero(~empty)
+        busy = np.flatnonzero(wanted.any(axis=1) & ~empty_patches(inputs, at_zero))
         shared = self.spec.size - 2  # the patch and the offset; (cos θ, sin θ) close the vector
         feats = compute_features(inputs, at_zero[busy])[:, :shared]
         t1 = time.perf_counter()
         (w0, b0), rest = self._layers[0], self._layers[1:]
         per_position = feats @ w0[:shared]
         per_heading = np.column_stack([np.cos(th), np.sin(th)]).astype(np.float32) @ w0[shared:] + b0
-        raw = np.full((len(pos), len(th)), self.empty_value, dtype=np.float64)
         step = max(PREDICT_CHUNK // max(len(th), 1), 1)
         for lo in range(0, len(busy), step):
-            h = (per_position[lo : lo + step, None, :] + per_heading[None, :, :]).reshape(-1, w0.shape[1])
+            rows = busy[lo : lo + step]
+            mask = wanted[rows]
+            h = (per_position[lo : lo + step, None, :] + per_heading[None, :, :])[mask]
             for w, b in rest:
                 np.maximum(h, 0.0, out=h)
                 h = h @ w
                 h += b
-            raw[busy[lo : lo + step]] = h[:, 0].reshape(-1, len(th))
+            block = raw[rows]
+            block[mask] = h[:, 0]
+            raw[rows] = block
         if timings is not None:
             timings["features"] = t1 - t0
             timings["network"] = time.perf_counter() - t1

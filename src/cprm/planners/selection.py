@@ -181,7 +181,7 @@ def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: Wor
     t0 = time.perf_counter()
     if se2:  # every heading of a position shares its patch: the model cuts it once
         headings = states[: config.headings, 2]
-        value[free] = model.predict_headings(checker.world, inputs, centres, headings, t)[free]
+        value[free] = model.predict_headings(checker.world, inputs, centres, headings, t, only=free)[free]
     else:  # positions only: the model cuts each cell's patch once
         value[free] = model.predict_cells(checker.world, inputs, tuple(a[free] for a in index), centres[free], t)
     timings["predict"] += time.perf_counter() - t0
