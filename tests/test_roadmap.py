@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cprm.arrays import symmetric_csr_arrays
 from cprm.collision import CollisionChecker, CollisionConfig
 from cprm.errors import CprmInputError
 from cprm.roadmap import Roadmap, prm_star_gamma, prm_star_k, prm_star_radius, unit_ball_volume
@@ -175,3 +176,20 @@ def test_start_equal_to_goal() -> None:
     rm = _sampled_roadmap(2, 30)
     res = rm.query([0.05, 0.5], [0.05, 0.5], connect="radius", radius=0.1)
     assert res.success and res.cost == pytest.approx(0.0, abs=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 30), st.lists(st.tuples(st.integers(0, 29), st.integers(0, 29)), max_size=80), st.integers(0, 9))
+def test_symmetric_csr_holds_both_directions_in_stable_row_order(n: int, pairs: list[tuple[int, int]],
+                                                                 seed: int) -> None:
+    """The counting sort gives the matrix of both edge directions, each row in the order
+    a stable sort by row gives (Dijkstra's tie-breaking depends on it)."""
+    edges = np.array([(a % n, b % n) for a, b in pairs if a % n != b % n], dtype=np.intp).reshape(-1, 2)
+    i, j = edges[:, 0], edges[:, 1]
+    w = np.random.default_rng(seed).uniform(0.1, 1.0, len(i))
+    indptr, indices, data = symmetric_csr_arrays(n, i, j, w)
+    rows, cols, vals = np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([w, w])
+    order = np.argsort(rows, kind="stable")
+    assert indptr.tolist() == np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).tolist()
+    assert indices.tolist() == cols[order].tolist()
+    assert data.tolist() == vals[order].tolist()

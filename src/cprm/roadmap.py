@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from cprm.arrays import pair_keys, unique_pairs
+from cprm.arrays import pair_keys, symmetric_csr_arrays, unique_pairs
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
 from cprm.neighbors import NeighborIndex
@@ -306,12 +306,7 @@ class Roadmap:
 
 
 def _symmetric_csr(n: int, i: IntArray, j: IntArray, w: FloatArray) -> sparse.csr_array:
-    """Both directions of unique undirected edges, built straight into CSR (rows by a
-    counting sort), which skips the COO round trip that dominates small graphs."""
-    rows = np.concatenate([i, j])
-    cols = np.concatenate([j, i])
-    vals = np.concatenate([w, w])
-    order = np.argsort(rows, kind="stable")
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
-    return sparse.csr_array((vals[order], cols[order].astype(np.int64), indptr), shape=(n, n))
+    """Both directions of unique undirected edges, built straight into CSR (a counting
+    sort, :func:`~cprm.arrays.symmetric_csr_arrays`), without a COO round trip."""
+    indptr, indices, data = symmetric_csr_arrays(n, i, j, w)
+    return sparse.csr_array((data, indices, indptr), shape=(n, n))
