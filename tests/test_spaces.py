@@ -62,6 +62,22 @@ def test_se2_theta_wraps_the_short_way() -> None:
     assert np.all((wrap_angle(np.linspace(-10, 10, 101)) >= -math.pi) & (wrap_angle(np.linspace(-10, 10, 101)) < math.pi))
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.01, 3.0))
+def test_se2_batched_distance_equals_the_formula(seed: int, weight: float) -> None:
+    """Batches ``[M, 3]`` take a compiled pass; it answers the numpy formula bit for bit,
+    headings half a turn apart and unwrapped inputs included."""
+    rng = np.random.default_rng(seed)
+    a = np.column_stack([rng.random((50, 2)), rng.uniform(-8.0, 8.0, 50)])
+    b = np.column_stack([rng.random((50, 2)), rng.uniform(-8.0, 8.0, 50)])
+    b[:5, 2] = a[:5, 2] + math.pi
+    space = SE2Space(rotation_weight=weight)
+    dp = b[:, :2] - a[:, :2]
+    dth = weight * wrap_angle(b[:, 2] - a[:, 2])
+    assert space.distance(a, b).tolist() == np.sqrt(np.einsum("ij,ij->i", dp, dp) + dth * dth).tolist()
+    assert space.distance(a, b).tolist() == space.distance(a[:, None], b[:, None])[:, 0].tolist()
+
+
 def test_se2_weight_scales_rotation() -> None:
     a = np.array([0.2, 0.2, 0.0])
     b = np.array([0.2, 0.2, 1.0])

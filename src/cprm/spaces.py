@@ -30,6 +30,7 @@ import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -251,6 +252,8 @@ class SE2Space(StateSpace):
     def distance(self, a: ArrayLike, b: ArrayLike) -> FloatArray:
         a = np.asarray(a, dtype=np.float64)
         b = np.asarray(b, dtype=np.float64)
+        if a.ndim == 2 and a.shape == b.shape and a.shape[1] == 3:  # batches of motions: one compiled pass
+            return _se2_distances(a, b, self.rotation_weight)
         dp = b[..., :2] - a[..., :2]
         dth = self.rotation_weight * self.angle_difference(a, b)
         return np.sqrt(np.einsum("...i,...i->...", dp, dp) + dth * dth)
@@ -411,3 +414,16 @@ def space_from_dict(spec: dict) -> StateSpace:
     if isinstance(name, str) and name.startswith("R"):
         return BoxSpace(spec["bounds"])
     raise CprmInputError(f"unknown state space name {name!r}; expected R2, R3, SE2 or SE3")
+
+
+@numba.njit(cache=True, nogil=True)
+def _se2_distances(a: np.ndarray, b: np.ndarray, weight: float) -> np.ndarray:
+    """:meth:`SE2Space.distance` of ``a[m]`` and ``b[m]`` without numpy's temporaries
+    (roadmaps measure hundreds of thousands of candidate motions a build)."""
+    out = np.empty(a.shape[0])
+    for k in range(a.shape[0]):
+        dx = b[k, 0] - a[k, 0]
+        dy = b[k, 1] - a[k, 1]
+        dth = weight * ((b[k, 2] - a[k, 2] + math.pi) % TWO_PI - math.pi)
+        out[k] = math.sqrt(dx * dx + dy * dy + dth * dth)
+    return out
