@@ -347,8 +347,9 @@ def test_the_oracle_catches_a_checker_that_forgets_an_arm() -> None:
 def test_motions_stepped_by_clearance_are_free_by_exact_polygons() -> None:
     """Motions the default checker accepts among walls (stepped by the clearance field)
     keep the exact L off the exact walls at every pose a quarter of the resolution
-    apart (shapely only); the same kernel told a Lipschitz bound four times too small
-    steps too far and accepts motions the oracle rejects, so the walk can fail."""
+    apart (shapely only); the same kernel told lever arms of 0 (as if the body only
+    translated) steps too far and accepts motions the oracle rejects, so the walk can
+    fail."""
     world = generate_world("voronoi2d", 6)
     checker = CollisionChecker.for_robot(world, "l-shape")
     assert checker._planar_traced
@@ -373,8 +374,45 @@ def test_motions_stepped_by_clearance_are_free_by_exact_polygons() -> None:
     accepted = np.flatnonzero(ok)
     assert first_hit(accepted) is None, "an accepted motion moves the L into a wall"
     lengths = space.distance(a, b)
-    lipschitz = np.array([space.workspace_lipschitz(r) for r in np.linalg.norm(body.centers, axis=1)])
     hit, _ = world.planar_motions_trace(a, b, lengths, body.centers, float(body.radii[0]), checker.sweep_margin,
-                                        lipschitz / 4)
+                                        np.zeros(len(body.centers)))
     too_far = np.flatnonzero(~hit & ~ok)
     assert too_far.size and first_hit(too_far) is not None
+
+
+def test_clearance_steps_use_each_motion_s_own_rate() -> None:
+    """On motions that mostly translate, the clearance steps bound each disc's speed by
+    the motion's own rate, so they place fewer poses than the same kernel told lever
+    arms that make its rates the metric's worst case over directions (the bound they
+    used to take), and every motion either accepts keeps the exact L off the exact walls
+    at poses a quarter of the resolution apart (shapely)."""
+    world = generate_world("voronoi2d", 6)
+    checker = CollisionChecker.for_robot(world, "l-shape")
+    space, body = checker.space, checker.robot
+    rng = np.random.default_rng(1)
+    a = space.sample_uniform(3000, rng)
+    a = a[checker.check_states(a)][:1000]
+    b = np.column_stack([a[:, :2] + rng.normal(0.0, 0.15, (len(a), 2)), a[:, 2] + rng.normal(0.0, 0.05, len(a))])
+    b[:, 2] = (b[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    keep = checker.check_states(b)
+    a, b = a[keep], b[keep]
+    lengths = space.distance(a, b)
+    move = np.linalg.norm(b[:, :2] - a[:, :2], axis=1)
+    turn = np.abs((b[:, 2] - a[:, 2] + math.pi) % (2 * math.pi) - math.pi)
+    levers = np.linalg.norm(body.centers, axis=1)
+    metric = np.array([space.workspace_lipschitz(r) for r in levers])
+    radius, margin = float(body.radii[0]), checker.sweep_margin
+    tree = shapely.STRtree(shapely.polygons(world.corners()))
+    ours = theirs = accepted = 0
+    for m in range(len(a)):
+        one = (a[m : m + 1], b[m : m + 1], lengths[m : m + 1], body.centers, radius, margin)
+        hit, poses = world.planar_motions_trace(*one, levers)
+        worst_hit, worst_poses = world.planar_motions_trace(*one, (metric * lengths[m] - move[m]) / turn[m])
+        ours += poses
+        theirs += worst_poses
+        if not (hit[0] and worst_hit[0]):
+            accepted += 1
+            dense = dense_poses(space, np.array([a[m], b[m]]), checker.resolution / 4)
+            assert not l_hits(world, body, space, dense, tree).any(), "an accepted motion moves the L into a wall"
+    assert accepted > 40
+    assert ours < 0.9 * theirs

@@ -191,9 +191,9 @@ class CollisionChecker:
         #: lies within half of that, times the body's Lipschitz bound, of one of them.
         #: How far a ball centre moves per unit of the metric, at most.
         self._lipschitz = self.space.workspace_lipschitz(self.robot.bounding_radius)
-        #: The same bound for each ball on its own (the clearance steps use them).
-        self._ball_lipschitz = np.array([self.space.workspace_lipschitz(float(r))
-                                         for r in np.linalg.norm(self.robot.centers, axis=1)])
+        #: Each ball's distance from the reference point: the clearance steps bound how
+        #: fast it moves on each motion from it.
+        self._levers = np.linalg.norm(self.robot.centers, axis=1)
         self.sweep_margin = 0.0
         if self.sweep == "conservative":
             self.sweep_margin = 0.5 * self.resolution * self._lipschitz
@@ -432,7 +432,7 @@ class CollisionChecker:
             return
         hit, poses = self.world.planar_motions_trace(a[todo], b[todo], lengths[todo], self.robot.centers,
                                                      float(self.robot.radii[0]), self.sweep_margin,
-                                                     self._ball_lipschitz)
+                                                     self._levers)
         self.stats.motion_states_checked += poses
         alive[todo[hit]] = False
 

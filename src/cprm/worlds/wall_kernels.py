@@ -161,10 +161,10 @@ def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray,
     """Bounds on the least distance from the body's disc centres at pose ``(x0, y0)``,
     heading ``(c, s)``, to the walls and bounds: the field is 1-Lipschitz, so its value
     at a centre's cell minus (plus) the centre's offset from the cell's centre bounds
-    the centre's own from below (above). Third, the metric distance the pose may move
-    before a disc of ``radius`` can touch: the least over discs of their clearance
-    bound beyond ``radius`` times ``reach[b]``, the metric per unit of that disc's own
-    movement (a disc nearer the reference point moves less as the body turns)."""
+    the centre's own from below (above). Third, the arc length the pose may move along
+    its motion before a disc of ``radius`` can touch: the least over discs of their
+    clearance bound beyond ``radius`` times ``reach[b]``, the arc length per unit of
+    that disc's own movement on this motion."""
     g = field.shape[0]
     hx = (bounds[0, 1] - bounds[0, 0]) / g
     hy = (bounds[1, 1] - bounds[1, 0]) / g
@@ -190,35 +190,49 @@ def _field_clearance(x0: float, y0: float, c: float, s: float, body: np.ndarray,
 
 @numba.njit(cache=True, nogil=True)
 def planar_motions_trace_walls(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, body: np.ndarray, radius: float,
-                               margin: float, lipschitz: np.ndarray, field: np.ndarray,
+                               margin: float, levers: np.ndarray, field: np.ndarray,
                                centers: np.ndarray, dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray,
                                cells: int, starts: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, int]:
     """``True`` where the SE(2) motion ``a[m] -> b[m]`` (of metric length
     ``lengths[m]``, both ends valid with ``margin``) may collide, stepping by clearance;
     and the number of poses placed.
 
-    ``lipschitz[b]`` bounds how far disc ``b``'s centre moves per unit of metric (more
-    for discs farther from the reference point); ``L``, their largest. Each checked
-    pose at arc length ``u`` certifies a free interval ``u +- rho``: where every
-    disc's ``field`` clearance ``c_b`` beyond ``radius`` is at least ``margin``,
-    ``rho = min_b c_b / lipschitz[b]``; otherwise the exact test of discs of
-    ``radius + margin`` (bucket arrays built for that radius) must pass (a field bound
-    from above that puts a disc inside a wall fails the pose at once), and ``rho =
-    margin / L``, the least any passing pose certifies. The next pose sits at ``u + rho
-    + margin / L``, so it covers back to ``u + rho``: an accepted motion is free along
-    its whole length, as with fixed steps of ``2 margin / L`` (the checker's
-    resolution), and in open space the steps are far longer.
+    Positions move linearly by ``dp`` and the heading by ``dth`` along the short arc,
+    so at arc length ``u = f lengths[m]`` disc ``b``, ``levers[b]`` from the reference
+    point, moves per unit of ``u`` at most ``rate_b = (|dp| + levers[b] |dth|) /
+    lengths[m]``: this motion's own rate, which Cauchy-Schwarz keeps at or below the
+    metric's worst case over directions and which is far smaller for discs near the
+    reference point and for translation-dominated motions. Each checked pose at ``u``
+    certifies a free interval ``u +- rho``: where every disc's ``field`` clearance
+    ``c_b`` beyond ``radius`` is at least ``margin``, ``rho = min_b c_b / rate_b``;
+    otherwise the exact test of discs of ``radius + margin`` (bucket arrays built for
+    that radius) must pass (a field bound from above that puts a disc inside a wall
+    fails the pose at once), and ``rho = margin / max_b rate_b``, the least any passing
+    pose certifies. The next pose sits at ``u + rho + margin / max_b rate_b``, so it
+    covers back to ``u + rho``: an accepted motion is free along its whole length, and
+    in open space the steps are far longer than fixed ones. The rates are rounded up
+    and kept above zero (a disc that does not move would give ``0 * inf``); a motion of
+    length 0 moves nothing, and its valid ends cover it.
     """
     m = a.shape[0]
     out = np.zeros(m, dtype=np.bool_)
-    reach = (1.0 - 1e-9) / lipschitz  # metric per unit of each disc's clearance, rounded down
-    least = margin * reach.min()  # the radius any pose that passes certifies
+    reach = np.empty(body.shape[0])  # per disc, this motion's arc length per unit of its movement
     poses = 0
     for i in range(m):
         length = lengths[i]
+        if length <= 0.0:
+            continue
         dx = b[i, 0] - a[i, 0]
         dy = b[i, 1] - a[i, 1]
         dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        move = np.sqrt(dx * dx + dy * dy)
+        turn = abs(dth)
+        fastest = 0.0
+        for k in range(body.shape[0]):
+            rate = max((move + levers[k] * turn) / length, 1e-12)
+            reach[k] = (1.0 - 1e-9) / rate  # rounded down
+            fastest = max(fastest, rate)
+        least = margin * (1.0 - 1e-9) / fastest  # the radius any pose that passes certifies
         th = a[i, 2]
         rho = max(_field_clearance(a[i, 0], a[i, 1], np.cos(th), np.sin(th), body, reach, radius, field,
                                    bounds)[2], least)

@@ -229,10 +229,10 @@ class WallWorld(World):
                                         self.bucket_cells, starts, walls)
 
     def planar_motions_trace(self, a: FloatArray, b: FloatArray, lengths: FloatArray, body: FloatArray,
-                             radius: float, margin: float, lipschitz: FloatArray) -> tuple[BoolArray, int]:
+                             radius: float, margin: float, levers: FloatArray) -> tuple[BoolArray, int]:
         """``True`` where the SE(2) motion ``a[m] -> b[m]`` (ends valid with ``margin``)
-        may collide, checked by stepping along the clearance field with each disc's
-        Lipschitz bound ``lipschitz[S]``
+        may collide, checked by stepping along the clearance field at the rate each
+        disc, ``levers[S]`` from the reference point, moves on that motion
         (:func:`~cprm.worlds.wall_kernels.planar_motions_trace_walls`); and the number
         of poses placed."""
         starts, walls = self._bucket(radius + margin)
@@ -240,7 +240,7 @@ class WallWorld(World):
                                           np.ascontiguousarray(b, dtype=np.float64),
                                           np.ascontiguousarray(lengths, dtype=np.float64), np.ascontiguousarray(body),
                                           float(radius), float(margin),
-                                          np.ascontiguousarray(lipschitz, dtype=np.float64), self.clearance_field(),
+                                          np.ascontiguousarray(levers, dtype=np.float64), self.clearance_field(),
                                           self.centers, self.dirs, self.half, self.bounds, self.bucket_cells,
                                           starts, walls)
 
