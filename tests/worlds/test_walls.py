@@ -17,6 +17,7 @@ from cprm.errors import CprmInputError
 from cprm.robots import RigidBody
 from cprm.spaces import SE2Space
 from cprm.worlds import GridWorld, generate_world
+from cprm.worlds.wall_kernels import _segment_near_walls
 from cprm.worlds.walls import WallPassage, WallWorld, wall_from_segment
 
 UNIT = np.array([[0.0, 1.0], [0.0, 1.0]])
@@ -295,6 +296,59 @@ def test_segments_near_equals_shapely_distance(seed: int, radius: float) -> None
     tie = (np.abs(d - radius) < 1e-9) & (d > 0)  # shapely's 0 is exact: the segment meets a wall
     np.testing.assert_array_equal(got[~tie], (d <= radius)[~tie])
     assert got.any() and not got.all()
+
+
+def _star_targets(world: WallWorld, origin: np.ndarray, radius: float, rng: np.random.Generator) -> np.ndarray:
+    """Ends ``[K, 2]`` of segments from ``origin``: anywhere (some outside the bounds),
+    ``radius`` off each wall's sides and beyond its corners (grazing it), on its corners,
+    the origin itself and points within rounding of it."""
+    u = world.dirs
+    v = np.column_stack([-u[:, 1], u[:, 0]])
+    s = rng.uniform(-1.0, 1.0, (len(u), 1)) * world.half[:, :1]
+    sides = world.centers + s * u + np.sign(rng.normal(size=(len(u), 1))) * (world.half[:, 1:] + radius) * v
+    corners = world.corners().reshape(-1, 2)
+    out = corners - world.centers.repeat(4, axis=0)
+    grazing = corners + radius * out / np.linalg.norm(out, axis=1, keepdims=True)
+    return np.vstack([rng.uniform(-0.2, 1.2, (120, 2)), sides, grazing, corners, origin[None],
+                      origin + rng.normal(0.0, 1e-12, (3, 2)), origin + rng.normal(0.0, 1e-6, (3, 2))])
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), radius=st.sampled_from([0.0, 0.004, 0.0115, 0.03]))
+def test_segments_from_one_point_get_the_answers_of_every_wall_tested(seed: int, radius: float) -> None:
+    """Runs of segments from one point, which test per-point candidate lists, give the
+    exact answers of testing every wall, segment by segment: from points anywhere, on a
+    wall's side, within ``radius`` of one or inside one, and outside the bounds, to ends
+    grazing walls, on their corners, at or next to the origin; short runs (which test
+    every wall) interleaved."""
+    rng = np.random.default_rng(seed)
+    world = random_walls(rng, int(rng.integers(1, 30)))
+    k = int(rng.integers(len(world.centers)))
+    u, half = world.dirs[k], world.half[k]
+    normal = np.array([-u[1], u[0]])
+    origins = [rng.uniform(0.0, 1.0, 2), rng.uniform(-0.3, 1.3, 2), world.centers[k],
+               world.centers[k] + (half[1] + radius) * normal, world.centers[k] + half[0] * u + half[1] * normal,
+               world.centers[k] + (half[1] + radius * rng.uniform(0.5, 1.5)) * normal]
+    a, b = [], []
+    for o in origins:
+        ends = _star_targets(world, o, radius, rng)
+        a.append(np.repeat(o[None], len(ends), axis=0))
+        b.append(ends)
+        few = rng.uniform(0.0, 1.0, (5, 2))  # a run too short for lists
+        a.append(np.repeat(few[:1], 5, axis=0))
+        b.append(few)
+    a, b = np.vstack(a), np.vstack(b)
+    got = world.segments_near(a, b, radius)
+    ref = np.array([_segment_near_walls(*p, *q, radius, world.centers, world.dirs, world.half, world.boxes)
+                    for p, q in zip(a, b)])
+    np.testing.assert_array_equal(got, ref)
+    assert got.any() and not got.all()
+    poses_a = np.column_stack([a, rng.uniform(-math.pi, math.pi, len(a))])
+    poses_b = np.column_stack([b, rng.uniform(-math.pi, math.pi, len(b))])
+    lengths = SE2Space(UNIT).distance(poses_a, poses_b)
+    if radius > 0:  # the SE(2) pretest's reference segments, runs and field skips included
+        sure = world.planar_motions_surely_collide(poses_a, poses_b, lengths, radius, np.zeros((0, 2)), radius, 1e9)
+        np.testing.assert_array_equal(sure, ref)
 
 
 def _tip_paths(a: np.ndarray, b: np.ndarray, tip: np.ndarray, samples: int) -> np.ndarray:

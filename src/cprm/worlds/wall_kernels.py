@@ -274,75 +274,231 @@ def _point_segment_sq(px: float, py: float, ax: float, ay: float, dx: float, dy:
 
 
 @numba.njit(cache=True, nogil=True)
-def _segment_near_walls(ax0: float, ay0: float, bx0: float, by0: float, radius: float, centers: np.ndarray,
-                        dirs: np.ndarray, half: np.ndarray, boxes: np.ndarray) -> bool:
-    """Whether the segment ``a -> b`` passes within ``radius`` of a wall.
+def _segment_near_wall(ax0: float, ay0: float, bx0: float, by0: float, radius: float, cx: float, cy: float,
+                       ux: float, uy: float, hs: float, ht: float) -> bool:
+    """Whether the segment ``a -> b`` passes within ``radius`` of the wall centred at
+    ``(cx, cy)``, of unit direction ``(ux, uy)`` and half-sizes ``hs``, ``ht``.
 
-    Exact: in a wall's frame the segment either crosses the rectangle (slab clipping)
+    Exact: in the wall's frame the segment either crosses the rectangle (slab clipping)
     or its distance is attained at one of its end points or at one of the rectangle's
-    corners, the closest points of two disjoint convex sets. A wall is skipped when its
-    axis-aligned box ``boxes[j] = (xmin, ymin, xmax, ymax)`` grown by ``radius`` misses
-    the segment's, or when its bounding circle is out of reach of the segment.
+    corners, the closest points of two disjoint convex sets. A wall whose bounding
+    circle is out of reach of the segment is skipped first. Scalars only, so that the
+    callers' loops stay fast (module docstring).
     """
-    r2 = radius * radius
-    x_lo = min(ax0, bx0) - radius
-    x_hi = max(ax0, bx0) + radius
-    y_lo = min(ay0, by0) - radius
-    y_hi = max(ay0, by0) + radius
+    # the segment in the wall's frame: p + t d, t in [0, 1]
+    ax = ax0 - cx
+    ay = ay0 - cy
+    bx = bx0 - cx
+    by = by0 - cy
+    ps = ax * ux + ay * uy
+    pt = -ax * uy + ay * ux
+    ds = (bx * ux + by * uy) - ps
+    dt = (-bx * uy + by * ux) - pt
+    reach = np.sqrt(hs * hs + ht * ht) + radius
+    if _point_segment_sq(0.0, 0.0, ps, pt, ds, dt) > reach * reach:
+        return False
+    # slab clipping against [-hs, hs] x [-ht, ht]
+    lo = 0.0
+    hi = 1.0
+    for p0, d, h in ((ps, ds, hs), (pt, dt, ht)):
+        if d == 0.0:
+            if abs(p0) > h:
+                hi = -1.0
+        else:
+            t0 = (-h - p0) / d
+            t1 = (h - p0) / d
+            lo = max(lo, min(t0, t1))
+            hi = min(hi, max(t0, t1))
+    if lo <= hi:
+        return True
+    best = np.inf
+    for qs, qt in ((ps, pt), (ps + ds, pt + dt)):
+        gs = max(abs(qs) - hs, 0.0)
+        gt = max(abs(qt) - ht, 0.0)
+        best = min(best, gs * gs + gt * gt)
+    for cs, ct in ((hs, ht), (-hs, ht), (-hs, -ht), (hs, -ht)):
+        best = min(best, _point_segment_sq(cs, ct, ps, pt, ds, dt))
+    return best <= radius * radius
+
+
+@numba.njit(cache=True, nogil=True)
+def _segment_near_walls(ax: float, ay: float, bx: float, by: float, radius: float, centers: np.ndarray,
+                        dirs: np.ndarray, half: np.ndarray, boxes: np.ndarray) -> bool:
+    """Whether the segment ``a -> b`` passes within ``radius`` of a wall, every wall
+    tested (:func:`_segment_near_wall`) unless its axis-aligned box ``boxes[j] = (xmin,
+    ymin, xmax, ymax)`` grown by ``radius`` misses the segment's."""
+    x_lo = min(ax, bx) - radius
+    x_hi = max(ax, bx) + radius
+    y_lo = min(ay, by) - radius
+    y_hi = max(ay, by) + radius
     for j in range(centers.shape[0]):
         if boxes[j, 0] > x_hi or boxes[j, 2] < x_lo or boxes[j, 1] > y_hi or boxes[j, 3] < y_lo:
             continue
-        ux = dirs[j, 0]
-        uy = dirs[j, 1]
-        hs = half[j, 0]
-        ht = half[j, 1]
-        # the segment in the wall's frame: p + t d, t in [0, 1]
-        ax = ax0 - centers[j, 0]
-        ay = ay0 - centers[j, 1]
-        bx = bx0 - centers[j, 0]
-        by = by0 - centers[j, 1]
-        ps = ax * ux + ay * uy
-        pt = -ax * uy + ay * ux
-        ds = (bx * ux + by * uy) - ps
-        dt = (-bx * uy + by * ux) - pt
-        reach = np.sqrt(hs * hs + ht * ht) + radius
-        if _point_segment_sq(0.0, 0.0, ps, pt, ds, dt) > reach * reach:
-            continue
-        # slab clipping against [-hs, hs] x [-ht, ht]
-        lo = 0.0
-        hi = 1.0
-        for p0, d, h in ((ps, ds, hs), (pt, dt, ht)):
-            if d == 0.0:
-                if abs(p0) > h:
-                    hi = -1.0
-            else:
-                t0 = (-h - p0) / d
-                t1 = (h - p0) / d
-                lo = max(lo, min(t0, t1))
-                hi = min(hi, max(t0, t1))
-        if lo <= hi:
-            return True
-        best = np.inf
-        for qs, qt in ((ps, pt), (ps + ds, pt + dt)):
-            gs = max(abs(qs) - hs, 0.0)
-            gt = max(abs(qt) - ht, 0.0)
-            best = min(best, gs * gs + gt * gt)
-        for cs, ct in ((hs, ht), (-hs, ht), (-hs, -ht), (hs, -ht)):
-            best = min(best, _point_segment_sq(cs, ct, ps, pt, ds, dt))
-        if best <= r2:
+        if _segment_near_wall(ax, ay, bx, by, radius, centers[j, 0], centers[j, 1], dirs[j, 0], dirs[j, 1],
+                              half[j, 0], half[j, 1]):
             return True
     return False
+
+
+#: Segments from one point from which :func:`_segments_near_walls_into` lists
+#: candidate walls for the point (shorter runs test every wall).
+STAR_FROM = 32
+#: Direction sectors of those lists.
+SECTORS = 256
+
+
+@numba.njit(cache=True, nogil=True)
+def _sector(dx: float, dy: float) -> int:
+    """The direction sector of ``(dx, dy) != 0``: its pseudo-angle, in ``[0, 4)`` and
+    increasing with the angle, cut into :data:`SECTORS` equal parts."""
+    if dy >= 0.0:
+        p = dy / (dx + dy) if dx >= 0.0 else 1.0 - dx / (dy - dx)
+    else:
+        p = 2.0 - dy / (-dx - dy) if dx < 0.0 else 3.0 + dx / (dx - dy)
+    return min(int(p * (SECTORS / 4.0)), SECTORS - 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _run_end(a: np.ndarray, i: int) -> int:
+    """One past the last row from ``i`` on whose first two columns equal row ``i``'s."""
+    end = i + 1
+    while end < a.shape[0] and a[end, 0] == a[i, 0] and a[end, 1] == a[i, 1]:
+        end += 1
+    return end
+
+
+@numba.njit(cache=True, nogil=True)
+def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo: np.ndarray, centers: np.ndarray,
+                              dirs: np.ndarray, half: np.ndarray, boxes: np.ndarray, out: np.ndarray) -> None:
+    """Sets ``out[i]`` where ``todo[i]`` and the segment ``a[i] -> b[i]`` (x, y in the
+    first two columns) passes within ``radius`` of a wall: the answers of
+    :func:`_segment_near_walls`, found faster for runs of segments from one point.
+
+    A run of at least :data:`STAR_FROM` segments from one point ``o`` (the links of a
+    critical state) first lists, per direction sector about ``o``, the walls whose
+    disc-grown shape some ray in the sector meets, nearest to ``o`` first. A segment
+    within ``radius`` of a wall has a point in that grown shape, so (unless the point
+    is ``o``, and walls that near ``o`` are listed everywhere) it points, from ``o``,
+    within ``asin(radius / d)`` of the wall's corners, ``d`` the wall's distance from
+    ``o``; and ``d <= length + radius``. So testing the walls listed in its sector, up
+    to that distance, with the box and exact tests of :func:`_segment_near_walls`,
+    decides as testing them all does. Angles and distances are widened against
+    rounding; walls within a millionth of the coordinates' scale beyond ``radius``
+    from ``o`` are listed in every sector, and segments shorter than that, whose
+    direction rounding blurs, test every wall.
+    """
+    m = a.shape[0]
+    w = centers.shape[0]
+    far = 0.0  # the coordinates' scale, for rounding slack
+    for j in range(w):
+        far = max(far, abs(centers[j, 0]) + abs(centers[j, 1]) + half[j, 0] + half[j, 1])
+    dist = np.empty(w)
+    order = np.empty(w, dtype=np.int64)
+    first = np.empty(w, dtype=np.int64)  # each wall's sector span, cyclic
+    span = np.empty(w, dtype=np.int64)
+    starts = np.zeros(SECTORS + 1, dtype=np.int64)
+    fill = np.empty(SECTORS, dtype=np.int64)
+    listed = np.empty(SECTORS * w, dtype=np.int64)
+    run_end = 0
+    star = False
+    slack = 0.0
+    for i in range(m):
+        if not todo[i]:
+            continue
+        ax = a[i, 0]
+        ay = a[i, 1]
+        if i >= run_end:
+            run_end = _run_end(a, i)
+            slack = 1e-9 * (1.0 + abs(ax) + abs(ay) + far)
+            star = run_end - i >= STAR_FROM
+            if star:
+                for j in range(w):
+                    dx = ax - centers[j, 0]
+                    dy = ay - centers[j, 1]
+                    gs = max(abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0], 0.0)
+                    gt = max(abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1], 0.0)
+                    dist[j] = np.sqrt(gs * gs + gt * gt)
+                    order[j] = j
+                for q in range(1, w):  # insertion sort by distance: few walls, once per point
+                    j = order[q]
+                    k = q
+                    while k > 0 and dist[order[k - 1]] > dist[j]:
+                        order[k] = order[k - 1]
+                        k -= 1
+                    order[k] = j
+                starts[:] = 0
+                for j in range(w):
+                    d = dist[j]
+                    if d <= radius + 1e3 * slack:  # near o: every sector
+                        first[j] = 0
+                        span[j] = SECTORS
+                    else:
+                        cx = centers[j, 0] - ax
+                        cy = centers[j, 1] - ay
+                        mid = np.arctan2(cy, cx)
+                        lo = 0.0
+                        hi = 0.0
+                        for su, sv in ((1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)):
+                            px = cx + su * half[j, 0] * dirs[j, 0] - sv * half[j, 1] * dirs[j, 1]
+                            py = cy + su * half[j, 0] * dirs[j, 1] + sv * half[j, 1] * dirs[j, 0]
+                            rel = (np.arctan2(py, px) - mid + np.pi) % (2.0 * np.pi) - np.pi
+                            lo = min(lo, rel)
+                            hi = max(hi, rel)
+                        grow = np.arcsin(min((radius + slack) / (d - slack), 1.0)) + 1e-9
+                        lo = mid + lo - grow
+                        hi = mid + hi + grow
+                        if hi - lo >= np.pi:  # a wide interval: every sector
+                            first[j] = 0
+                            span[j] = SECTORS
+                        else:
+                            k0 = _sector(np.cos(lo), np.sin(lo))
+                            k1 = _sector(np.cos(hi), np.sin(hi))
+                            first[j] = k0
+                            span[j] = (k1 - k0) % SECTORS + 1
+                    for t in range(span[j]):
+                        starts[(first[j] + t) % SECTORS + 1] += 1
+                for k in range(SECTORS):
+                    starts[k + 1] += starts[k]
+                    fill[k] = starts[k]
+                for q in range(w):
+                    j = order[q]
+                    for t in range(span[j]):
+                        k = (first[j] + t) % SECTORS
+                        listed[fill[k]] = j
+                        fill[k] += 1
+        bx = b[i, 0]
+        by = b[i, 1]
+        dx = bx - ax
+        dy = by - ay
+        length = np.sqrt(dx * dx + dy * dy)
+        if not star or length <= 1e3 * slack:
+            out[i] = _segment_near_walls(ax, ay, bx, by, radius, centers, dirs, half, boxes)
+            continue
+        k = _sector(dx, dy)
+        reach = length + radius + slack
+        x_lo = min(ax, bx) - radius
+        x_hi = max(ax, bx) + radius
+        y_lo = min(ay, by) - radius
+        y_hi = max(ay, by) + radius
+        for q in range(starts[k], starts[k + 1]):
+            j = listed[q]
+            if dist[j] > reach:
+                break
+            if boxes[j, 0] > x_hi or boxes[j, 2] < x_lo or boxes[j, 1] > y_hi or boxes[j, 3] < y_lo:
+                continue  # as every-wall tests skip it
+            if _segment_near_wall(ax, ay, bx, by, radius, centers[j, 0], centers[j, 1], dirs[j, 0], dirs[j, 1],
+                                  half[j, 0], half[j, 1]):
+                out[i] = True
+                break
 
 
 @numba.njit(cache=True, nogil=True)
 def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, centers: np.ndarray, dirs: np.ndarray,
                         half: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """``True`` where the segment ``a[i] -> b[i]`` passes within ``radius`` of a wall
-    (exact, :func:`_segment_near_walls`)."""
-    m = a.shape[0]
-    out = np.zeros(m, dtype=np.bool_)
-    for i in range(m):
-        out[i] = _segment_near_walls(a[i, 0], a[i, 1], b[i, 0], b[i, 1], radius, centers, dirs, half, boxes)
+    (exact, :func:`_segments_near_walls_into`)."""
+    out = np.zeros(a.shape[0], dtype=np.bool_)
+    _segments_near_walls_into(a, b, radius, np.ones(a.shape[0], dtype=np.bool_), centers, dirs, half, boxes, out)
     return out
 
 
@@ -390,19 +546,31 @@ def planar_motions_sure_hits(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, 
     ``lengths`` of at least ``chords_from`` have their chords tested (shorter ones cost
     the clearance steps a few poses, fewer than the chords would). A segment whose ends the
     clearance ``field`` (over ``bounds``) puts far enough from every wall
-    (:func:`_segment_far`) skips the exact test.
+    (:func:`_segment_far`) skips the exact test, except for the reference point's
+    segments in runs from one point, whose exact tests
+    (:func:`_segments_near_walls_into`, in one batch) cost less than the field's.
     """
     m = a.shape[0]
     out = np.zeros(m, dtype=np.bool_)
+    if reference > 0.0:
+        near = np.empty(m, dtype=np.bool_)
+        run_end = 0
+        star = False
+        for i in range(m):
+            if i >= run_end:
+                run_end = _run_end(a, i)
+                star = run_end - i >= STAR_FROM
+            dx = b[i, 0] - a[i, 0]
+            dy = b[i, 1] - a[i, 1]
+            near[i] = star or not _segment_far(_field_low(a[i, 0], a[i, 1], field, bounds),
+                                               _field_low(b[i, 0], b[i, 1], field, bounds),
+                                               np.sqrt(dx * dx + dy * dy), reference)
+        _segments_near_walls_into(a, b, reference, near, centers, dirs, half, boxes, out)
     for i in range(m):
+        if out[i]:
+            continue
         dx = b[i, 0] - a[i, 0]
         dy = b[i, 1] - a[i, 1]
-        if reference > 0.0 and not _segment_far(_field_low(a[i, 0], a[i, 1], field, bounds),
-                                                _field_low(b[i, 0], b[i, 1], field, bounds),
-                                                np.sqrt(dx * dx + dy * dy), reference):
-            if _segment_near_walls(a[i, 0], a[i, 1], b[i, 0], b[i, 1], reference, centers, dirs, half, boxes):
-                out[i] = True
-                continue
         if lengths[i] < chords_from:
             continue
         dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
