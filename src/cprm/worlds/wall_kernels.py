@@ -322,20 +322,21 @@ def _segment_near_wall(ax0: float, ay0: float, bx0: float, by0: float, radius: f
 
 
 @numba.njit(cache=True, nogil=True)
-def _segment_near_walls(ax: float, ay: float, bx: float, by: float, radius: float, centers: np.ndarray,
-                        dirs: np.ndarray, half: np.ndarray, boxes: np.ndarray) -> bool:
+def _segment_near_walls(ax: float, ay: float, bx: float, by: float, radius: float, table: np.ndarray) -> bool:
     """Whether the segment ``a -> b`` passes within ``radius`` of a wall, every wall
-    tested (:func:`_segment_near_wall`) unless its axis-aligned box ``boxes[j] = (xmin,
-    ymin, xmax, ymax)`` grown by ``radius`` misses the segment's."""
+    tested (:func:`_segment_near_wall`) unless its axis-aligned box grown by ``radius``
+    misses the segment's. ``table[j]`` holds wall ``j``'s centre, direction,
+    half-sizes and box ``(xmin, ymin, xmax, ymax)``: one array, which numba passes
+    faster than four."""
     x_lo = min(ax, bx) - radius
     x_hi = max(ax, bx) + radius
     y_lo = min(ay, by) - radius
     y_hi = max(ay, by) + radius
-    for j in range(centers.shape[0]):
-        if boxes[j, 0] > x_hi or boxes[j, 2] < x_lo or boxes[j, 1] > y_hi or boxes[j, 3] < y_lo:
-            continue
-        if _segment_near_wall(ax, ay, bx, by, radius, centers[j, 0], centers[j, 1], dirs[j, 0], dirs[j, 1],
-                              half[j, 0], half[j, 1]):
+    for j in range(table.shape[0]):
+        if (table[j, 6] > x_hi) | (table[j, 8] < x_lo) | (table[j, 7] > y_hi) | (table[j, 9] < y_lo):
+            continue  # one branch, not four hard to predict
+        if _segment_near_wall(ax, ay, bx, by, radius, table[j, 0], table[j, 1], table[j, 2], table[j, 3],
+                              table[j, 4], table[j, 5]):
             return True
     return False
 
@@ -368,8 +369,8 @@ def _run_end(a: np.ndarray, i: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
-def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo: np.ndarray, centers: np.ndarray,
-                              dirs: np.ndarray, half: np.ndarray, boxes: np.ndarray, out: np.ndarray) -> None:
+def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo: np.ndarray, table: np.ndarray,
+                              out: np.ndarray) -> None:
     """Sets ``out[i]`` where ``todo[i]`` and the segment ``a[i] -> b[i]`` (x, y in the
     first two columns) passes within ``radius`` of a wall: the answers of
     :func:`_segment_near_walls`, found faster for runs of segments from one point.
@@ -388,10 +389,10 @@ def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo:
     direction rounding blurs, test every wall.
     """
     m = a.shape[0]
-    w = centers.shape[0]
+    w = table.shape[0]
     far = 0.0  # the coordinates' scale, for rounding slack
     for j in range(w):
-        far = max(far, abs(centers[j, 0]) + abs(centers[j, 1]) + half[j, 0] + half[j, 1])
+        far = max(far, abs(table[j, 0]) + abs(table[j, 1]) + table[j, 4] + table[j, 5])
     dist = np.empty(w)
     order = np.empty(w, dtype=np.int64)
     first = np.empty(w, dtype=np.int64)  # each wall's sector span, cyclic
@@ -413,10 +414,10 @@ def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo:
             star = run_end - i >= STAR_FROM
             if star:
                 for j in range(w):
-                    dx = ax - centers[j, 0]
-                    dy = ay - centers[j, 1]
-                    gs = max(abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0], 0.0)
-                    gt = max(abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1], 0.0)
+                    dx = ax - table[j, 0]
+                    dy = ay - table[j, 1]
+                    gs = max(abs(dx * table[j, 2] + dy * table[j, 3]) - table[j, 4], 0.0)
+                    gt = max(abs(-dx * table[j, 3] + dy * table[j, 2]) - table[j, 5], 0.0)
                     dist[j] = np.sqrt(gs * gs + gt * gt)
                     order[j] = j
                 for q in range(1, w):  # insertion sort by distance: few walls, once per point
@@ -433,14 +434,14 @@ def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo:
                         first[j] = 0
                         span[j] = SECTORS
                     else:
-                        cx = centers[j, 0] - ax
-                        cy = centers[j, 1] - ay
+                        cx = table[j, 0] - ax
+                        cy = table[j, 1] - ay
                         mid = np.arctan2(cy, cx)
                         lo = 0.0
                         hi = 0.0
                         for su, sv in ((1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)):
-                            px = cx + su * half[j, 0] * dirs[j, 0] - sv * half[j, 1] * dirs[j, 1]
-                            py = cy + su * half[j, 0] * dirs[j, 1] + sv * half[j, 1] * dirs[j, 0]
+                            px = cx + su * table[j, 4] * table[j, 2] - sv * table[j, 5] * table[j, 3]
+                            py = cy + su * table[j, 4] * table[j, 3] + sv * table[j, 5] * table[j, 2]
                             rel = (np.arctan2(py, px) - mid + np.pi) % (2.0 * np.pi) - np.pi
                             lo = min(lo, rel)
                             hi = max(hi, rel)
@@ -472,7 +473,7 @@ def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo:
         dy = by - ay
         length = np.sqrt(dx * dx + dy * dy)
         if not star or length <= 1e3 * slack:
-            out[i] = _segment_near_walls(ax, ay, bx, by, radius, centers, dirs, half, boxes)
+            out[i] = _segment_near_walls(ax, ay, bx, by, radius, table)
             continue
         k = _sector(dx, dy)
         reach = length + radius + slack
@@ -484,21 +485,20 @@ def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo:
             j = listed[q]
             if dist[j] > reach:
                 break
-            if boxes[j, 0] > x_hi or boxes[j, 2] < x_lo or boxes[j, 1] > y_hi or boxes[j, 3] < y_lo:
+            if (table[j, 6] > x_hi) | (table[j, 8] < x_lo) | (table[j, 7] > y_hi) | (table[j, 9] < y_lo):
                 continue  # as every-wall tests skip it
-            if _segment_near_wall(ax, ay, bx, by, radius, centers[j, 0], centers[j, 1], dirs[j, 0], dirs[j, 1],
-                                  half[j, 0], half[j, 1]):
+            if _segment_near_wall(ax, ay, bx, by, radius, table[j, 0], table[j, 1], table[j, 2], table[j, 3],
+                                  table[j, 4], table[j, 5]):
                 out[i] = True
                 break
 
 
 @numba.njit(cache=True, nogil=True)
-def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, centers: np.ndarray, dirs: np.ndarray,
-                        half: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+def segments_near_walls(a: np.ndarray, b: np.ndarray, radius: float, table: np.ndarray) -> np.ndarray:
     """``True`` where the segment ``a[i] -> b[i]`` passes within ``radius`` of a wall
-    (exact, :func:`_segments_near_walls_into`)."""
+    of ``table`` (exact, :func:`_segments_near_walls_into`)."""
     out = np.zeros(a.shape[0], dtype=np.bool_)
-    _segments_near_walls_into(a, b, radius, np.ones(a.shape[0], dtype=np.bool_), centers, dirs, half, boxes, out)
+    _segments_near_walls_into(a, b, radius, np.ones(a.shape[0], dtype=np.bool_), table, out)
     return out
 
 
@@ -528,8 +528,7 @@ def _segment_far(low_a: float, low_b: float, length: float, radius: float) -> bo
 @numba.njit(cache=True, nogil=True)
 def planar_motions_sure_hits(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, reference: float,
                              offsets: np.ndarray, radius: float, chords_from: float, field: np.ndarray,
-                             bounds: np.ndarray, centers: np.ndarray, dirs: np.ndarray, half: np.ndarray,
-                             boxes: np.ndarray) -> np.ndarray:
+                             bounds: np.ndarray, table: np.ndarray) -> np.ndarray:
     """``True`` where the SE(2) motion ``a[m] -> b[m]`` certainly collides, found by
     exact segment tests before any pose is placed.
 
@@ -565,7 +564,7 @@ def planar_motions_sure_hits(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, 
             near[i] = star or not _segment_far(_field_low(a[i, 0], a[i, 1], field, bounds),
                                                _field_low(b[i, 0], b[i, 1], field, bounds),
                                                np.sqrt(dx * dx + dy * dy), reference)
-        _segments_near_walls_into(a, b, reference, near, centers, dirs, half, boxes, out)
+        _segments_near_walls_into(a, b, reference, near, table, out)
     for i in range(m):
         if out[i]:
             continue
@@ -601,7 +600,7 @@ def planar_motions_sure_hits(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, 
                 ex = x1 - x0
                 ey = y1 - y0
                 if (not _segment_far(low0, low1, np.sqrt(ex * ex + ey * ey), tested)
-                        and _segment_near_walls(x0, y0, x1, y1, tested, centers, dirs, half, boxes)):
+                        and _segment_near_walls(x0, y0, x1, y1, tested, table)):
                     hit = True
                     break
                 x0 = x1

@@ -120,6 +120,9 @@ class WallWorld(World):
         reach = np.abs(self.dirs) * self.half[:, :1] + np.abs(self.dirs[:, ::-1]) * self.half[:, 1:]
         #: Each wall's axis-aligned bounding box, ``(xmin, ymin, xmax, ymax)``.
         self.boxes = np.ascontiguousarray(np.hstack([self.centers - reach, self.centers + reach]))
+        #: Centre, direction, half-sizes and box per wall, ``float[W, 10]``: the segment
+        #: kernels' one array.
+        self.table = np.ascontiguousarray(np.hstack([self.centers, self.dirs, self.half, self.boxes]))
         if self.sites is not None:
             self.sites = np.asarray(self.sites, dtype=np.float64).reshape(-1, 2)
         if self.links is not None:
@@ -258,7 +261,7 @@ class WallWorld(World):
                                         np.ascontiguousarray(lengths, dtype=np.float64), float(reference),
                                         np.ascontiguousarray(offsets, dtype=np.float64).reshape(-1, 2),
                                         float(radius), float(chords_from), self.clearance_field(), self.bounds,
-                                        self.centers, self.dirs, self.half, self.boxes)
+                                        self.table)
 
     def segments_near(self, a: FloatArray, b: FloatArray, radius: float) -> BoolArray:
         """``True`` where a disc of ``radius`` swept along the segment ``a[i] -> b[i]``
@@ -267,7 +270,7 @@ class WallWorld(World):
         b = np.ascontiguousarray(np.asarray(b, dtype=np.float64).reshape(-1, 2))
         if self.n_walls == 0:
             return np.zeros(len(a), dtype=bool)
-        return segments_near_walls(a, b, float(radius), self.centers, self.dirs, self.half, self.boxes)
+        return segments_near_walls(a, b, float(radius), self.table)
 
     # -- grids ---------------------------------------------------------------------
     def occupancy(self, cells_per_axis: int | tuple[int, ...]) -> NDArray[np.bool_]:
