@@ -120,6 +120,9 @@ class WallWorld(World):
         reach = np.abs(self.dirs) * self.half[:, :1] + np.abs(self.dirs[:, ::-1]) * self.half[:, 1:]
         #: Each wall's axis-aligned bounding box, ``(xmin, ymin, xmax, ymax)``.
         self.boxes = np.ascontiguousarray(np.hstack([self.centers - reach, self.centers + reach]))
+        #: Centre, direction, half-sizes and box per wall, ``float[W, 10]``: the segment
+        #: kernels' one array.
+        self.table = np.ascontiguousarray(np.hstack([self.centers, self.dirs, self.half, self.boxes]))
         if self.sites is not None:
             self.sites = np.asarray(self.sites, dtype=np.float64).reshape(-1, 2)
         if self.links is not None:
@@ -229,10 +232,10 @@ class WallWorld(World):
                                         self.bucket_cells, starts, walls)
 
     def planar_motions_trace(self, a: FloatArray, b: FloatArray, lengths: FloatArray, body: FloatArray,
-                             radius: float, margin: float, lipschitz: FloatArray) -> tuple[BoolArray, int]:
+                             radius: float, margin: float, levers: FloatArray) -> tuple[BoolArray, int]:
         """``True`` where the SE(2) motion ``a[m] -> b[m]`` (ends valid with ``margin``)
-        may collide, checked by stepping along the clearance field with each disc's
-        Lipschitz bound ``lipschitz[S]``
+        may collide, checked by stepping along the clearance field at the rate each
+        disc, ``levers[S]`` from the reference point, moves on that motion
         (:func:`~cprm.worlds.wall_kernels.planar_motions_trace_walls`); and the number
         of poses placed."""
         starts, walls = self._bucket(radius + margin)
@@ -240,7 +243,7 @@ class WallWorld(World):
                                           np.ascontiguousarray(b, dtype=np.float64),
                                           np.ascontiguousarray(lengths, dtype=np.float64), np.ascontiguousarray(body),
                                           float(radius), float(margin),
-                                          np.ascontiguousarray(lipschitz, dtype=np.float64), self.clearance_field(),
+                                          np.ascontiguousarray(levers, dtype=np.float64), self.clearance_field(),
                                           self.centers, self.dirs, self.half, self.bounds, self.bucket_cells,
                                           starts, walls)
 
@@ -258,7 +261,7 @@ class WallWorld(World):
                                         np.ascontiguousarray(lengths, dtype=np.float64), float(reference),
                                         np.ascontiguousarray(offsets, dtype=np.float64).reshape(-1, 2),
                                         float(radius), float(chords_from), self.clearance_field(), self.bounds,
-                                        self.centers, self.dirs, self.half, self.boxes)
+                                        self.table)
 
     def segments_near(self, a: FloatArray, b: FloatArray, radius: float) -> BoolArray:
         """``True`` where a disc of ``radius`` swept along the segment ``a[i] -> b[i]``
@@ -267,7 +270,7 @@ class WallWorld(World):
         b = np.ascontiguousarray(np.asarray(b, dtype=np.float64).reshape(-1, 2))
         if self.n_walls == 0:
             return np.zeros(len(a), dtype=bool)
-        return segments_near_walls(a, b, float(radius), self.centers, self.dirs, self.half, self.boxes)
+        return segments_near_walls(a, b, float(radius), self.table)
 
     # -- grids ---------------------------------------------------------------------
     def occupancy(self, cells_per_axis: int | tuple[int, ...]) -> NDArray[np.bool_]:
