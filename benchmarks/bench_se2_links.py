@@ -7,7 +7,8 @@ other state, split by what decides them:
 * the share rejected by the exact segment tests before any pose is placed
   (:meth:`cprm.collision.CollisionChecker.surely_collide`: the segment the L's
   reference point sweeps, then chords of its arm tips' paths), and its time; and the
-  share the reference segment alone rejects;
+  share the reference segment alone rejects, and its time
+  (:meth:`cprm.worlds.walls.WallWorld.segments_near`);
 * the rest, checked pose by pose: how many are free, and the time and poses spent on
   all of them and on the free ones alone (a free motion is checked along its whole
   length), stepped by clearance (the default) and by fixed steps of the resolution
@@ -47,11 +48,14 @@ def main() -> None:
             t0 = time.perf_counter()
             hit = checker.surely_collide(a, b, lengths)
             t_segment = time.perf_counter() - t0
+            problem.world.segments_near(a[:1, :2], b[:1, :2], checker.reference_disc)  # compiled before timing
+            t0 = time.perf_counter()
             reference = problem.world.segments_near(a[:, :2], b[:, :2], checker.reference_disc)
+            t_reference = time.perf_counter() - t0
             a, b = a[~hit], b[~hit]
             fixed = CollisionChecker.for_robot(problem.world, preset.robot, CollisionConfig(trace=False))
-            row: list[object] = [k, c, len(i), f"{reference.mean():.0%}", f"{hit.mean():.0%}", f"{t_segment:.2f}",
-                                 len(a)]
+            row: list[object] = [k, c, len(i), f"{reference.mean():.0%}", f"{t_reference:.3f}", f"{hit.mean():.0%}",
+                                 f"{t_segment:.3f}", len(a)]
             times = []
             for check in (checker, fixed):
                 check.prepare()
@@ -70,7 +74,8 @@ def main() -> None:
     columns = ["free", "left s", "left poses", "free s", "free poses"]
     print(harness.table(f"global links of critical at n = {args.n}, bench seed {args.seed} "
                         f"(stepped by clearance | fixed steps)",
-                        ["problem", "critical", "links", "segment-rejected", "pretest-rejected", "pretest s", "left",
+                        ["problem", "critical", "links", "segment-rejected", "segment s", "pretest-rejected", "pretest s",
+                         "left",
                          *columns,
                          *(f"{c} (fixed)" for c in columns), "fixed/traced"], rows))
 

@@ -17,7 +17,7 @@ from cprm.errors import CprmInputError
 from cprm.robots import RigidBody
 from cprm.spaces import SE2Space
 from cprm.worlds import GridWorld, generate_world
-from cprm.worlds.wall_kernels import _segment_near_walls
+from cprm.worlds.wall_segments import _segment_near_walls
 from cprm.worlds.walls import WallPassage, WallWorld, wall_from_segment
 
 UNIT = np.array([[0.0, 1.0], [0.0, 1.0]])

@@ -25,11 +25,10 @@ from cprm.worlds.wall_kernels import (
     discs_hit_walls,
     planar_bodies_hit_walls,
     planar_motions_hit_walls,
-    planar_motions_sure_hits,
     planar_motions_trace_walls,
-    segments_near_walls,
     signed_distances,
 )
+from cprm.worlds.wall_segments import planar_motions_sure_hits, segments_near_walls
 
 
 @dataclass
@@ -253,7 +252,7 @@ class WallWorld(World):
         exact tests of the segment its reference point sweeps (``reference``: the disc
         about that point inside the body) and, for motions of metric ``lengths`` of at
         least ``chords_from``, of chords of the paths of discs of ``radius`` at body
-        ``offsets`` (:func:`~cprm.worlds.wall_kernels.planar_motions_sure_hits`)."""
+        ``offsets`` (:func:`~cprm.worlds.wall_segments.planar_motions_sure_hits`)."""
         if self.n_walls == 0:
             return np.zeros(len(a), dtype=bool)
         return planar_motions_sure_hits(np.ascontiguousarray(a, dtype=np.float64),
