@@ -12,7 +12,7 @@ planner's own ``total``, one thread), passage coverage and bridging, as ``cprm b
 measures them. Uniform PRM runs beside them on the same problems, as the reference
 for the times.
 
-Run: .venv/bin/python benchmarks/bench_se2_lambda.py [--problems 12] [--lams 5,10,15,20] [--methods ...]
+Run: .venv/bin/python benchmarks/bench_se2_lambda.py [--problems 12] [--repeats 1] [--lams 5,10,15,20] [--methods ...]
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ def main() -> None:
     ap.add_argument("--uniform", default="4000,8000,12000,16000")
     ap.add_argument("--model", default="voronoi2d-se2-compact")
     ap.add_argument("--methods", default="uniform,critical,critical-local")
+    ap.add_argument("--repeats", type=int, default=1, help="runs per problem and point, each with its own seed")
     args = ap.parse_args()
     preset, model, problems = harness.se2_tuning_problems(args.problems, args.seed, args.model)
     checkers = [CollisionChecker.for_robot(p.world, preset.robot) for p in problems]
@@ -55,14 +56,16 @@ def main() -> None:
             used = model if lam is not None else None
             run_roadmap(method, checkers[0], problems[0], method_config(method, sizes[0], 0, overrides), used)  # warm-up
             for pi, n in enumerate(sizes):
-                outs = [run_roadmap(method, c, p, method_config(method, n, run_seed(args.seed, k, pi, mi), overrides), used)
-                        for k, (p, c) in enumerate(zip(problems, checkers))]
+                outs = [run_roadmap(method, c, p, method_config(method, n, run_seed(args.seed, k, pi, mi, r), overrides),
+                                    used)
+                        for r in range(args.repeats) for k, (p, c) in enumerate(zip(problems, checkers))]
                 cover = [o.coverage for o in outs if o.coverage is not None]
                 rows.append([method, "-" if lam is None else f"{lam:g}", n,
                              f"{np.mean([o.success for o in outs]):.0%}", f"{np.mean([o.time_s for o in outs]):.2f}",
                              f"{np.mean(cover):.2f}" if cover else "-", f"{np.mean([o.bridging for o in outs]):.2f}"])
                 print("  ".join(str(c) for c in rows[-1]), flush=True)
-    print(harness.table(f"λ on {args.problems} tuning problems (bench seed {args.seed}), model {args.model}",
+    print(harness.table(f"λ on {args.problems} tuning problems (bench seed {args.seed}), {args.repeats} run(s) each, "
+                        f"model {args.model}",
                         ["method", "λ", "n", "success", "mean s", "coverage", "bridging"], rows))
 
 
