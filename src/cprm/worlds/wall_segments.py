@@ -121,6 +121,72 @@ def _run_end(a: np.ndarray, i: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
+def _list_walls_by_sector(ax: float, ay: float, radius: float, slack: float, table: np.ndarray, dist: np.ndarray,
+                          order: np.ndarray, first: np.ndarray, span: np.ndarray, starts: np.ndarray,
+                          fill: np.ndarray, listed: np.ndarray) -> None:
+    """For segments from ``o = (ax, ay)``: each wall's distance ``dist`` from ``o``, and,
+    per direction sector about ``o``, the walls a ray in it can come within ``radius``
+    of, nearest first (CSR ``starts``/``listed``; ``order``, ``first``, ``span`` and
+    ``fill`` are scratch), as :func:`_segments_near_walls_into` describes. Once per
+    point, so its many array arguments cost nothing that matters."""
+    w = table.shape[0]
+    for j in range(w):
+        dx = ax - table[j, 0]
+        dy = ay - table[j, 1]
+        gs = max(abs(dx * table[j, 2] + dy * table[j, 3]) - table[j, 4], 0.0)
+        gt = max(abs(-dx * table[j, 3] + dy * table[j, 2]) - table[j, 5], 0.0)
+        dist[j] = np.sqrt(gs * gs + gt * gt)
+        order[j] = j
+    for q in range(1, w):  # insertion sort by distance: few walls, once per point
+        j = order[q]
+        k = q
+        while k > 0 and dist[order[k - 1]] > dist[j]:
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = j
+    starts[:] = 0
+    for j in range(w):
+        d = dist[j]
+        if d <= radius + 1e3 * slack:  # near o: every sector
+            first[j] = 0
+            span[j] = SECTORS
+        else:
+            cx = table[j, 0] - ax
+            cy = table[j, 1] - ay
+            mid = np.arctan2(cy, cx)
+            lo = 0.0
+            hi = 0.0
+            for su, sv in ((1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)):
+                px = cx + su * table[j, 4] * table[j, 2] - sv * table[j, 5] * table[j, 3]
+                py = cy + su * table[j, 4] * table[j, 3] + sv * table[j, 5] * table[j, 2]
+                rel = (np.arctan2(py, px) - mid + np.pi) % (2.0 * np.pi) - np.pi
+                lo = min(lo, rel)
+                hi = max(hi, rel)
+            grow = np.arcsin(min((radius + slack) / (d - slack), 1.0)) + 1e-9
+            lo = mid + lo - grow
+            hi = mid + hi + grow
+            if hi - lo >= np.pi:  # a wide interval: every sector
+                first[j] = 0
+                span[j] = SECTORS
+            else:
+                k0 = _sector(np.cos(lo), np.sin(lo))
+                k1 = _sector(np.cos(hi), np.sin(hi))
+                first[j] = k0
+                span[j] = (k1 - k0) % SECTORS + 1
+        for t in range(span[j]):
+            starts[(first[j] + t) % SECTORS + 1] += 1
+    for k in range(SECTORS):
+        starts[k + 1] += starts[k]
+        fill[k] = starts[k]
+    for q in range(w):
+        j = order[q]
+        for t in range(span[j]):
+            k = (first[j] + t) % SECTORS
+            listed[fill[k]] = j
+            fill[k] += 1
+
+
+@numba.njit(cache=True, nogil=True)
 def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo: np.ndarray, table: np.ndarray,
                               out: np.ndarray) -> None:
     """Sets ``out[i]`` where ``todo[i]`` and the segment ``a[i] -> b[i]`` (x, y in the
@@ -165,60 +231,7 @@ def _segments_near_walls_into(a: np.ndarray, b: np.ndarray, radius: float, todo:
             slack = 1e-9 * (1.0 + abs(ax) + abs(ay) + far)
             star = run_end - i >= STAR_FROM
             if star:
-                for j in range(w):
-                    dx = ax - table[j, 0]
-                    dy = ay - table[j, 1]
-                    gs = max(abs(dx * table[j, 2] + dy * table[j, 3]) - table[j, 4], 0.0)
-                    gt = max(abs(-dx * table[j, 3] + dy * table[j, 2]) - table[j, 5], 0.0)
-                    dist[j] = np.sqrt(gs * gs + gt * gt)
-                    order[j] = j
-                for q in range(1, w):  # insertion sort by distance: few walls, once per point
-                    j = order[q]
-                    k = q
-                    while k > 0 and dist[order[k - 1]] > dist[j]:
-                        order[k] = order[k - 1]
-                        k -= 1
-                    order[k] = j
-                starts[:] = 0
-                for j in range(w):
-                    d = dist[j]
-                    if d <= radius + 1e3 * slack:  # near o: every sector
-                        first[j] = 0
-                        span[j] = SECTORS
-                    else:
-                        cx = table[j, 0] - ax
-                        cy = table[j, 1] - ay
-                        mid = np.arctan2(cy, cx)
-                        lo = 0.0
-                        hi = 0.0
-                        for su, sv in ((1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)):
-                            px = cx + su * table[j, 4] * table[j, 2] - sv * table[j, 5] * table[j, 3]
-                            py = cy + su * table[j, 4] * table[j, 3] + sv * table[j, 5] * table[j, 2]
-                            rel = (np.arctan2(py, px) - mid + np.pi) % (2.0 * np.pi) - np.pi
-                            lo = min(lo, rel)
-                            hi = max(hi, rel)
-                        grow = np.arcsin(min((radius + slack) / (d - slack), 1.0)) + 1e-9
-                        lo = mid + lo - grow
-                        hi = mid + hi + grow
-                        if hi - lo >= np.pi:  # a wide interval: every sector
-                            first[j] = 0
-                            span[j] = SECTORS
-                        else:
-                            k0 = _sector(np.cos(lo), np.sin(lo))
-                            k1 = _sector(np.cos(hi), np.sin(hi))
-                            first[j] = k0
-                            span[j] = (k1 - k0) % SECTORS + 1
-                    for t in range(span[j]):
-                        starts[(first[j] + t) % SECTORS + 1] += 1
-                for k in range(SECTORS):
-                    starts[k + 1] += starts[k]
-                    fill[k] = starts[k]
-                for q in range(w):
-                    j = order[q]
-                    for t in range(span[j]):
-                        k = (first[j] + t) % SECTORS
-                        listed[fill[k]] = j
-                        fill[k] += 1
+                _list_walls_by_sector(ax, ay, radius, slack, table, dist, order, first, span, starts, fill, listed)
         bx = b[i, 0]
         by = b[i, 1]
         dx = bx - ax
@@ -319,12 +332,10 @@ def planar_motions_sure_hits(a: np.ndarray, b: np.ndarray, lengths: np.ndarray, 
                                                np.sqrt(dx * dx + dy * dy), reference)
         _segments_near_walls_into(a, b, reference, near, table, out)
     for i in range(m):
-        if out[i]:
+        if out[i] or lengths[i] < chords_from:
             continue
         dx = b[i, 0] - a[i, 0]
         dy = b[i, 1] - a[i, 1]
-        if lengths[i] < chords_from:
-            continue
         dth = (b[i, 2] - a[i, 2] + np.pi) % (2.0 * np.pi) - np.pi
         for k in range(offsets.shape[0]):
             ox = offsets[k, 0]

@@ -117,11 +117,10 @@ class WallWorld(World):
                                  f"{self.centers[k].tolist()}, angle {self.angles[k]}, half {self.half[k].tolist()}")
         self.dirs = np.ascontiguousarray(np.column_stack([np.cos(self.angles), np.sin(self.angles)]))
         reach = np.abs(self.dirs) * self.half[:, :1] + np.abs(self.dirs[:, ::-1]) * self.half[:, 1:]
-        #: Each wall's axis-aligned bounding box, ``(xmin, ymin, xmax, ymax)``.
-        self.boxes = np.ascontiguousarray(np.hstack([self.centers - reach, self.centers + reach]))
-        #: Centre, direction, half-sizes and box per wall, ``float[W, 10]``: the segment
-        #: kernels' one array.
-        self.table = np.ascontiguousarray(np.hstack([self.centers, self.dirs, self.half, self.boxes]))
+        #: Centre, direction, half-sizes and axis-aligned bounding box ``(xmin, ymin, xmax,
+        #: ymax)`` per wall, ``float[W, 10]``: the segment kernels' one array.
+        self.table = np.ascontiguousarray(np.hstack([self.centers, self.dirs, self.half, self.centers - reach,
+                                                     self.centers + reach]))
         if self.sites is not None:
             self.sites = np.asarray(self.sites, dtype=np.float64).reshape(-1, 2)
         if self.links is not None:
