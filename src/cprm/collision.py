@@ -355,13 +355,13 @@ class CollisionChecker:
         elif self._traced:
             self._trace_motions(a, b, lengths, alive)
         else:
-            if self._has_pretests and endpoints_valid:  # all motions: no copies (a build's links are many)
-                self.stats.segment_tests += m
-                alive = ~self.surely_collide(a, b, lengths)
-            elif self._has_pretests:
+            if self._has_pretests:
                 todo = np.flatnonzero(alive)
                 self.stats.segment_tests += todo.size
-                alive[todo] = ~self.surely_collide(a[todo], b[todo], lengths[todo])
+                if todo.size == m:  # every motion: no copies (a build's links are many)
+                    alive = ~self.surely_collide(a, b, lengths)
+                else:
+                    alive[todo] = ~self.surely_collide(a[todo], b[todo], lengths[todo])
             if self._planar_traced:
                 self._trace_planar_motions(a, b, lengths, alive)
             else:
