@@ -353,3 +353,35 @@ def test_sphere_tracing_on_grids_is_sound_and_takes_fewer_steps(seed: int, radiu
     ok_fixed = fixed.check_motions(a, b, endpoints_valid=True)
     assert (ok != ok_fixed).mean() < 0.05
     assert traced.stats.motion_states_checked < fixed.stats.motion_states_checked
+
+
+# -- clearance ---------------------------------------------------------------------------
+def test_clearance_of_l_poses_is_positive_exactly_where_they_are_free() -> None:
+    world = generate_world("voronoi2d", 3)
+    checker = CollisionChecker.for_robot(world, "l-shape")
+    rng = np.random.default_rng(4)
+    states = np.column_stack([rng.uniform(0, 1, (4000, 2)), rng.uniform(-np.pi, np.pi, 4000)])
+    clearance = checker.clearance(states, 0.05)
+    free = checker.check_states(states)
+    assert free.any() and not free.all() and clearance.max() == 0.05
+    np.testing.assert_array_equal(clearance > 0, free)
+
+
+def test_clearance_of_a_disc_on_a_grid_is_its_free_radius_less_radius_and_margin() -> None:
+    cells = np.zeros((40, 40), dtype=bool)
+    cells[10:30, 18:22] = True
+    grid = GridWorld(cells, 0.05)
+    body = RigidBody.ball(0.1, 2)
+    checker = CollisionChecker(grid, BoxSpace(grid.bounds), body)
+    states = np.random.default_rng(1).uniform(0, 2, (500, 2))
+    want = np.minimum(grid.free_radius(states) - 0.1 - checker.sweep_margin, 0.3)
+    np.testing.assert_allclose(checker.clearance(states, 0.3), want)
+
+
+def test_clearance_needs_a_distance_field_and_states_of_the_space() -> None:
+    world = BoxWorld(np.array([[0.0, 1], [0, 1]]), np.array([[0.4, 0.4]]), np.array([[0.6, 0.6]]))
+    with pytest.raises(CprmInputError, match="state clearance needs a world with a distance field"):
+        CollisionChecker.point_robot(world).clearance(np.array([[0.1, 0.1]]), 0.1)
+    checker = CollisionChecker.for_robot(generate_world("voronoi2d", 3), "l-shape")
+    with pytest.raises(CprmInputError, match=r"states must be an array \[N, 3\]"):
+        checker.clearance(np.zeros((4, 2)), 0.1)

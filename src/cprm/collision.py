@@ -293,6 +293,26 @@ class CollisionChecker:
         self.stats.states_checked += x.shape[0]
         return self._valid(x)
 
+    def clearance(self, states: ArrayLike, cap: float) -> FloatArray:
+        """How far each state's balls (grown by the sweep margin) are from touching an
+        obstacle or a bound, ``min(clearance, cap)``: positive exactly where
+        :meth:`check_states` passes, up to the world's distance bound (exact among
+        walls, a lower bound on grids). Uncounted: it ranks states, it checks none."""
+        x = np.asarray(states, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] != self.space.dim:
+            raise CprmInputError(f"states must be an array [N, {self.space.dim}], got shape {x.shape}")
+        if self._planar:
+            assert isinstance(self.world, WallWorld)
+            return self.world.planar_bodies_clearance(x, self.robot.centers,
+                                                      float(self.robot.radii[0]) + self.sweep_margin, cap)
+        free_radius = getattr(self.world, "free_radius", None)
+        if free_radius is None:
+            raise CprmInputError(f"state clearance needs a world with a distance field (walls or a grid), "
+                                 f"not a {type(self.world).__name__}")
+        centers = self.robot.world_centers(self.space, x)
+        free = free_radius(centers.reshape(-1, centers.shape[-1])).reshape(centers.shape[:2])
+        return np.minimum((free - (self.robot.radii + self.sweep_margin)[None, :]).min(axis=1), cap)
+
     def is_valid(self, state: tuple[float, ...] | list[float] | FloatArray) -> bool:
         """One state, as fast as plain Python allows (for OMPL-style per-state callbacks).
 

@@ -13,9 +13,10 @@ from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import FieldConfig, load_preset
 from cprm.planners.critical import ORACLE_OFFSET, CriticalConfig, CriticalPRM, OraclePRM
 from cprm.planners.registry import make
-from cprm.planners.selection import select_field
+from cprm.planners.selection import refine_by_clearance, select_field
 from cprm.roadmap import Roadmap
-from cprm.worlds import BoxWorld, generate_world
+from cprm.robots import RigidBody
+from cprm.worlds import BoxWorld, GridWorld, generate_world
 from cprm.worlds.box import Passage
 
 
@@ -206,3 +207,81 @@ def test_bridging_counts_edges_through_the_slot() -> None:
     assert bridging(WALL, rm) == 0.0
     rm.connect_radius(0.5)
     assert rm.n_edges >= 1 and bridging(WALL, rm) == 1.0
+
+
+# -- clearance refinement --------------------------------------------------------------------
+def _l_states(world, n: int, seed: int) -> tuple[CollisionChecker, np.ndarray]:
+    checker = CollisionChecker.for_robot(world, "l-shape")
+    rng = np.random.default_rng(seed)
+    states = np.column_stack([rng.uniform(0, 1, (20 * n, 2)), rng.uniform(-np.pi, np.pi, 20 * n)])
+    return checker, states[checker.check_states(states)][:n]
+
+
+@pytest.mark.parametrize("rounds", [1, 3])
+def test_refinement_moves_states_within_half_a_step_and_never_closer_to_collision(rounds: int) -> None:
+    world = generate_world("voronoi2d", 5)
+    checker, states = _l_states(world, 300, 0)
+    step, heading = np.array([0.02, 0.02]), 2 * np.pi / 16
+    out = refine_by_clearance(checker, states, step, heading, rounds, 16, np.random.default_rng(1))
+    assert out.shape == states.shape and checker.check_states(out).all()
+    before, after = checker.clearance(states, 1.0), checker.clearance(out, 1.0)
+    assert (after >= before - 1e-12).all()
+    assert (after > before + 1e-6).mean() > 0.5  # most states find a freer pose nearby
+    reach = sum(0.5 ** r for r in range(rounds))  # the box halves every round
+    assert (np.abs(out[:, :2] - states[:, :2]) <= 0.5 * step * reach + 1e-12).all()
+    turn = np.abs(np.angle(np.exp(1j * (out[:, 2] - states[:, 2]))))
+    assert (turn <= 0.5 * heading * reach + 1e-9).all()
+    again = refine_by_clearance(checker, states, step, heading, rounds, 16, np.random.default_rng(1))
+    np.testing.assert_array_equal(out, again)
+
+
+def test_refinement_centres_a_point_in_a_slot() -> None:
+    """A point robot off-centre in a slot: the freest nearby position is nearer the
+    slot's axis."""
+    cells = np.zeros((100, 100), dtype=bool)
+    cells[:, 45:55] = True
+    cells[40:60, 45:55] = False  # a slot 0.2 wide at x in [0.4, 0.6]
+    grid = GridWorld(cells, 0.01)
+    checker = CollisionChecker.point_robot(grid)
+    states = np.array([[0.44, 0.5], [0.57, 0.49]])
+    out = refine_by_clearance(checker, states, np.array([0.04, 0.04]), None, 3, 32, np.random.default_rng(0))
+    assert (np.abs(out[:, 0] - 0.5) < np.abs(states[:, 0] - 0.5)).all()
+    np.testing.assert_array_equal(refine_by_clearance(checker, states, np.array([0.04, 0.04]), None, 0, 32,
+                                                      np.random.default_rng(0)), states)
+
+
+def test_field_selection_refines_the_drawn_states() -> None:
+    from cprm.spaces import SE2Space
+
+    world = generate_world("voronoi2d", 5)
+    model = PosePeaksModel.untrained(load_preset("narrow2d-local"))
+    model.peaks = np.array([[p.centre[0], p.centre[1], 0.0] for p in world.passages])
+    checker = CollisionChecker(world, SE2Space(world.bounds, 0.104), RigidBody.l_shape())
+    k = len(world.passages)
+    plain = select_field(model, checker, model.condition(world), k, FieldConfig(stride=2, smooth=1, pool=1.0),
+                         np.random.default_rng(0))
+    refined = select_field(model, checker, model.condition(world), k,
+                           FieldConfig(stride=2, smooth=1, pool=1.0, refine=2), np.random.default_rng(0))
+    assert checker.check_states(refined.states).all()
+    np.testing.assert_array_equal(refined.scores, plain.scores)  # the same draw, then moved
+    assert (np.abs(refined.states[:, :2] - plain.states[:, :2]) <= 0.015 + 1e-12).all()
+    assert (checker.clearance(refined.states, 1.0) >= checker.clearance(plain.states, 1.0) - 1e-12).all()
+
+
+@pytest.mark.parametrize("field,match", [({"refine": -1}, "field.refine must be an integer >= 0"),
+                                         ({"refine": 1.5}, "field.refine must be an integer >= 0"),
+                                         ({"refine_candidates": 0}, "field.refine_candidates must be an integer >= 1")])
+def test_field_refinement_settings_are_checked(field: dict, match: str) -> None:
+    with pytest.raises(CprmInputError, match=match):
+        FieldConfig(**field)
+
+
+def test_oracle_takes_states_placed_by_the_caller_and_keeps_the_free_ones() -> None:
+    world = generate_world("voronoi2d", 5)
+    checker, free = _l_states(world, 40, 2)
+    blocked = np.array([[w[0], w[1], 0.0] for w in world.centers[:3]])  # on a wall's centre
+    planner = OraclePRM(checker, CriticalConfig(n=200, seed=0), states=np.vstack([free, blocked]))
+    assert planner.n_critical == 40
+    np.testing.assert_array_equal(planner.states, free)
+    planner.build()
+    np.testing.assert_array_equal(planner.roadmap_.nodes[:40], free)

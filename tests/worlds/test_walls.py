@@ -247,6 +247,28 @@ def test_planar_bodies_collide_equals_placed_discs(seed: int) -> None:
         np.testing.assert_array_equal(got[~tie], ((d <= radius) | out).any(axis=1)[~tie])
 
 
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("cap", [0.004, 0.03, 1.0])
+def test_planar_bodies_clearance_is_the_capped_least_disc_free_radius(seed: int, cap: float) -> None:
+    """The compiled clearance against placing the discs and taking each centre's exact
+    free radius: equal up to the cap (walls past the cap are not in its buckets), and
+    positive exactly where the pose is collision-free (away from ties)."""
+    rng = np.random.default_rng(300 + seed)
+    world = generate_world("voronoi2d", seed) if seed else random_walls(rng, 30)
+    space = SE2Space(world.bounds, 0.1)
+    body = RigidBody.l_shape()
+    poses = np.column_stack([rng.uniform(-0.05, 1.05, (2500, 2)), rng.uniform(-7, 7, 2500)])
+    radius = 0.0115 + 0.0035
+    got = world.planar_bodies_clearance(poses, body.centers, radius, cap)
+    centers = body.world_centers(space, poses)
+    ref = world.free_radius(centers.reshape(-1, 2)).reshape(centers.shape[:2]).min(axis=1) - radius
+    np.testing.assert_allclose(got, np.minimum(ref, cap), rtol=0, atol=1e-12)
+    assert (got < 0).any() and (got > 0).any() and (got == cap).any() == (cap < 0.5)
+    hit = world.planar_bodies_collide(poses, body.centers, radius)
+    clear = np.abs(got) > 1e-9
+    np.testing.assert_array_equal(hit[clear], got[clear] < 0)
+
+
 def test_planar_bodies_collide_for_a_body_of_one_disc_at_the_origin() -> None:
     rng = np.random.default_rng(5)
     world = random_walls(rng, 20)

@@ -151,12 +151,19 @@ class FieldConfig:
     #: SE(2) only: headings evaluated at each cell centre, evenly spaced over the circle
     #: (the field is then over position × heading, periodic in heading).
     headings: int = 16
+    #: Rounds of clearance refinement of the chosen states (0 = none): each round tries
+    #: ``refine_candidates`` poses about each state, within half a lattice step (halved
+    #: every round), and keeps the one farthest from collision.
+    refine: int = 0
+    refine_candidates: int = 16
 
     def __post_init__(self) -> None:
-        for name in ("stride", "smooth", "headings"):
+        for name in ("stride", "smooth", "headings", "refine_candidates"):
             value = getattr(self, name)
             if not is_int(value) or value < 1:
                 raise CprmInputError(f"field.{name} must be an integer >= 1, got {value!r}", field=f"field.{name}")
+        if not is_int(self.refine) or self.refine < 0:
+            raise CprmInputError(f"field.refine must be an integer >= 0, got {self.refine!r}", field="field.refine")
         if self.smooth % 2 == 0:
             raise CprmInputError(f"field.smooth must be odd, got {self.smooth}", field="field.smooth")
         if isinstance(self.pool, bool) or not isinstance(self.pool, (int, float)) or not self.pool >= 1:

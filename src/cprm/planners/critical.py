@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
@@ -212,14 +212,20 @@ class OraclePRM(CriticalPRM):
 
     name = "critical-oracle"
 
-    def __init__(self, checker: CollisionChecker, config: PRMConfig | None = None):
+    def __init__(self, checker: CollisionChecker, config: PRMConfig | None = None, states: ArrayLike | None = None):
+        """``states``: critical states placed by the caller instead (free ones are kept),
+        for oracles that need more than a box world's passages."""
         RoadmapPlanner.__init__(self, checker, config)
         world = checker.world
-        if not isinstance(world, BoxWorld) or not world.passages:
+        cfg: CriticalConfig = self.config
+        if states is not None:
+            given = np.asarray(states, dtype=np.float64).reshape(-1, checker.space.dim)
+            self.states = given[checker.check_states(given)] if len(given) else given
+        elif not isinstance(world, BoxWorld) or not world.passages:
             raise CprmInputError("planner critical-oracle needs a world that records its passages "
                                  "(a generated narrow2d or narrow3d world)")
-        cfg: CriticalConfig = self.config
-        self.states = oracle_states(world, checker)
+        else:
+            self.states = oracle_states(world, checker)
         if cfg.n <= len(self.states):
             raise CprmInputError(f"n={cfg.n} must exceed the oracle's {len(self.states)} critical states", field="n")
         self.n_critical = len(self.states)

@@ -24,6 +24,10 @@
     in heading and smoothed over positions only: a state at a passage helps only with
     a heading that lines the robot up with the gap, and a uniform candidate rarely
     has both. Separation stays in position, so a peak takes its best heading.
+
+    With ``refine`` rounds, each drawn state then moves within half a lattice step to
+    the freest pose nearby (:func:`refine_by_clearance`): a lattice pose is too coarse
+    to cross an SE(2) passage.
 """
 
 from __future__ import annotations
@@ -48,6 +52,9 @@ if TYPE_CHECKING:
     from cprm.learning.model import CriticalityModel
 
 FloatArray = NDArray[np.float64]
+#: Clearance counts up to this many lattice steps in refinement (farther than that
+#: from every wall, a pose is in no passage).
+REFINE_CAP_STEPS = 2.0
 #: Field cells per axis for exact-input models, which have no grid of their own.
 DEFAULT_FIELD_CELLS = {2: 100, 3: 36}
 
@@ -213,4 +220,42 @@ def select_field(model: CriticalityModel, checker: CollisionChecker, inputs: Wor
     pool_idx = np.asarray(pool, dtype=np.intp)
     scores = np.maximum(np.expm1(flat[pool_idx]), 0.0)
     chosen = pool_idx[draw_proportional(scores, k, rng)]
-    return Selection(states[chosen], np.maximum(np.expm1(flat[chosen]), 0.0), int(free.sum()), 0, 0, timings)
+    picked = states[chosen]
+    if config.refine:
+        step = config.stride * (space.bounds[: space.workspace_dim, 1] - space.bounds[: space.workspace_dim, 0]) / cells
+        picked = refine_by_clearance(checker, picked, step, 2 * np.pi / config.headings if se2 else None,
+                                     config.refine, config.refine_candidates, rng)
+    return Selection(picked, np.maximum(np.expm1(flat[chosen]), 0.0), int(free.sum()), 0, 0, timings)
+
+
+def refine_by_clearance(checker: CollisionChecker, states: FloatArray, step: FloatArray, heading_step: float | None,
+                        rounds: int, candidates: int, rng: np.random.Generator) -> FloatArray:
+    """Each free state moved, within half a lattice step, to the nearby pose farthest
+    from collision: ``rounds`` of ``candidates`` uniform tries about the current pose
+    (itself among them, so clearance never drops and the state stays free), the box
+    halved every round.
+
+    Why: a lattice pose at a passage is up to half a step off the poses that cross it,
+    and in SE(2) that is enough to miss them. Crossing chains found by a dense local
+    roadmap solve nearly every benchmark problem at n = 250, and no longer do once
+    rounded to the lattice (``benchmarks/bench_se2_oracle.py``); the freest pose nearby
+    lies on the passage's medial axis (as medial-axis PRM retracts its samples), where
+    a state links to the most others.
+    """
+    if rounds == 0 or len(states) == 0:
+        return states
+    half = np.concatenate([0.5 * np.asarray(step, dtype=np.float64),
+                           [0.5 * heading_step] if heading_step is not None else []])
+    cap = REFINE_CAP_STEPS * float(np.max(step))
+    current = np.asarray(states, dtype=np.float64).copy()
+    m, dim = current.shape
+    for _ in range(rounds):
+        tries = np.repeat(current, candidates, axis=0)
+        tries[:, : len(half)] += rng.uniform(-1.0, 1.0, (m * candidates, len(half))) * half
+        tries[::candidates] = current
+        if heading_step is not None:
+            tries[:, 2] = (tries[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        best = np.argmax(checker.clearance(tries, cap).reshape(m, candidates), axis=1)
+        current = tries[np.arange(m) * candidates + best]
+        half = half / 2
+    return current

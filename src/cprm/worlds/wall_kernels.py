@@ -130,6 +130,47 @@ def planar_bodies_hit_walls(poses: np.ndarray, body: np.ndarray, radius: float, 
 
 
 @numba.njit(cache=True, nogil=True)
+def planar_bodies_clearance(poses: np.ndarray, body: np.ndarray, radius: float, cap: float, centers: np.ndarray,
+                            dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray, cells: int,
+                            starts: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """How far the body of :func:`planar_bodies_hit_walls` at each pose is from touching
+    a wall or a bound, ``min(clearance, cap)``: the least, over its discs, of the
+    distance from the disc's centre to the walls and bounds, less ``radius``; negative
+    where a disc overlaps one. The buckets list the walls within ``radius + cap`` of
+    each cell, so the walls left out are farther than the cap and the capped answer is
+    exact."""
+    n = poses.shape[0]
+    out = np.empty(n)
+    reach = radius + cap
+    sx = cells / (bounds[0, 1] - bounds[0, 0])
+    sy = cells / (bounds[1, 1] - bounds[1, 0])
+    for i in range(n):
+        c = np.cos(poses[i, 2])
+        s = np.sin(poses[i, 2])
+        best = reach
+        for b in range(body.shape[0]):
+            x = poses[i, 0] + c * body[b, 0] - s * body[b, 1]
+            y = poses[i, 1] + s * body[b, 0] + c * body[b, 1]
+            best = min(best, x - bounds[0, 0], bounds[0, 1] - x, y - bounds[1, 0], bounds[1, 1] - y)
+            cx = min(max(int((x - bounds[0, 0]) * sx), 0), cells - 1)
+            cy = min(max(int((y - bounds[1, 0]) * sy), 0), cells - 1)
+            cell = cx * cells + cy
+            for k in range(starts[cell], starts[cell + 1]):
+                j = walls[k]
+                dx = x - centers[j, 0]
+                dy = y - centers[j, 1]
+                gs = abs(dx * dirs[j, 0] + dy * dirs[j, 1]) - half[j, 0]
+                gt = abs(-dx * dirs[j, 1] + dy * dirs[j, 0]) - half[j, 1]
+                if gs > 0.0 or gt > 0.0:
+                    d = np.sqrt(max(gs, 0.0) ** 2 + max(gt, 0.0) ** 2)
+                else:
+                    d = max(gs, gt)
+                best = min(best, d)
+        out[i] = best - radius
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
 def planar_motions_hit_walls(a: np.ndarray, b: np.ndarray, t: np.ndarray, body: np.ndarray, radius: float,
                              centers: np.ndarray, dirs: np.ndarray, half: np.ndarray, bounds: np.ndarray, cells: int,
                              starts: np.ndarray, walls: np.ndarray) -> np.ndarray:

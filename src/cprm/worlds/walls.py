@@ -23,6 +23,7 @@ from cprm.worlds.box import Query
 from cprm.worlds.grid import GridWorld
 from cprm.worlds.wall_kernels import (
     discs_hit_walls,
+    planar_bodies_clearance,
     planar_bodies_hit_walls,
     planar_motions_hit_walls,
     planar_motions_trace_walls,
@@ -215,6 +216,14 @@ class WallWorld(World):
         starts, walls = self._bucket(radius)
         return planar_bodies_hit_walls(np.ascontiguousarray(poses, dtype=np.float64), np.ascontiguousarray(body),
                                        float(radius), self.centers, self.dirs, self.half, self.bounds,
+                                       self.bucket_cells, starts, walls)
+
+    def planar_bodies_clearance(self, poses: FloatArray, body: FloatArray, radius: float, cap: float) -> FloatArray:
+        """How far the discs of :meth:`planar_bodies_collide` at each pose are from
+        touching a wall or a bound, capped at ``cap`` (negative where one overlaps)."""
+        starts, walls = self._bucket(radius + cap)
+        return planar_bodies_clearance(np.ascontiguousarray(poses, dtype=np.float64), np.ascontiguousarray(body),
+                                       float(radius), float(cap), self.centers, self.dirs, self.half, self.bounds,
                                        self.bucket_cells, starts, walls)
 
     def planar_motions_collide(self, a: FloatArray, b: FloatArray, t: FloatArray, body: FloatArray,
