@@ -237,7 +237,7 @@ def refine_by_clearance(checker: CollisionChecker, states: FloatArray, step: Flo
 
     Why: a lattice pose at a passage is up to half a step off the poses that cross it,
     and in SE(2) that is enough to miss them. Crossing chains found by a dense local
-    roadmap solve nearly every benchmark problem at n = 250, and no longer do once
+    roadmap solve nearly every held-out problem at n = 250, and no longer do once
     rounded to the lattice (``benchmarks/bench_se2_oracle.py``); the freest pose nearby
     lies on the passage's medial axis (as medial-axis PRM retracts its samples), where
     a state links to the most others.
@@ -248,7 +248,7 @@ def refine_by_clearance(checker: CollisionChecker, states: FloatArray, step: Flo
                            [0.5 * heading_step] if heading_step is not None else []])
     cap = REFINE_CAP_STEPS * float(np.max(step))
     current = np.asarray(states, dtype=np.float64).copy()
-    m, dim = current.shape
+    m = len(current)
     for _ in range(rounds):
         tries = np.repeat(current, candidates, axis=0)
         tries[:, : len(half)] += rng.uniform(-1.0, 1.0, (m * candidates, len(half))) * half
