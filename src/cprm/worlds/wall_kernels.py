@@ -12,10 +12,12 @@ listed there (CSR arrays ``starts``, ``walls``): walls whose distance from the c
 within the radius the grid was built for. Like the box kernels, the loop exits at a
 disc's first hit and allocates nothing.
 
-The per-disc bucket test is written out in :func:`discs_hit_walls` and
-:func:`_planar_body_hits` rather than shared through a helper: called once per disc,
-a helper taking the wall arrays made these kernels several times slower (numba passes
-each array with reference counting, even with ``inline="always"``).
+The per-disc bucket lookup is written out in :func:`discs_hit_walls`,
+:func:`_planar_body_hits` and :func:`planar_bodies_clearance` (which also repeats
+:func:`signed_distances`' per-wall distance) rather than shared through a helper:
+called once per disc, a helper taking the wall arrays made these kernels several
+times slower (numba passes each array with reference counting, even with
+``inline="always"``).
 """
 
 from __future__ import annotations
