@@ -6,8 +6,10 @@ Writes benchmarks/results/critical-prm-rl.{txt,json,png}.
 Run: .venv/bin/python benchmarks/bench_critical_prm_rl.py [--ns 100,200,300,400] [--workers 2]
          [--uniform-ns 600,800,1200] [--methods prm-rl-range --range-ns 500] [--resume]
          [--reuse benchmarks/results/prm-rl-seeds.json] [--model office-prmrl] [--lam 10]
+         [--separation 1.5]
 
-A report made with another --model or --lam still lends its uniform runs (--reuse).
+A report made with another --model, --lam or --separation still lends its uniform runs
+(--reuse).
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ def main() -> None:
     parser.add_argument("--model", default="office-prmrl-compact")
     parser.add_argument("--sl-model", default="office-prmrl-sl")
     parser.add_argument("--lam", type=float, default=None, help="λ of the learned methods (default: each model's).")
+    parser.add_argument("--separation", type=float, default=FloorBenchConfig().separation,
+                        help="Metres between the learned methods' critical states (0: the paper's plain draw).")
     parser.add_argument("--executions", type=int, default=5)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--uniform-ns", default="", help="Extra budgets for prm-rl only, e.g. 600,800,1200.")
@@ -42,7 +46,7 @@ def main() -> None:
                            tuple(int(s) for s in a.seeds.split(",")), tuple(a.methods.split(",")), a.policy, a.model,
                            a.sl_model, a.executions, a.workers,
                            tuple(int(n) for n in a.uniform_ns.split(",") if n),
-                           tuple(int(n) for n in a.range_ns.split(",") if n), lam=a.lam)
+                           tuple(int(n) for n in a.range_ns.split(",") if n), lam=a.lam, separation=a.separation)
     print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
 
 

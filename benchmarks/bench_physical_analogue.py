@@ -15,7 +15,7 @@ Writes benchmarks/results/physical-analogue.{txt,json,png} and
 benchmarks/results/physical-analogue-execution.{txt,json,png}.
 
 Run: .venv/bin/python benchmarks/bench_physical_analogue.py [--ns 100,200,300] [--workers 2]
-         [--uniform-ns 400,600] [--uniform-n 400 --critical-n 200] [--resume]
+         [--uniform-ns 400,600] [--uniform-n 400 --critical-n 200] [--resume] [--separation 0]
 """
 
 from __future__ import annotations
@@ -36,6 +36,8 @@ def main() -> None:
     parser.add_argument("--ns", default="100,200,300")
     parser.add_argument("--uniform-ns", default="400,600", help="Extra budgets for prm-rl only.")
     parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
+    parser.add_argument("--separation", type=float, default=FloorBenchConfig().separation,
+                        help="Metres between critical states (0: the paper's plain draw).")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
     parser.add_argument("--uniform", default="prm-rl", help="The execution comparison's uniform rule (or prm-rl-range).")
@@ -52,12 +54,13 @@ def main() -> None:
                                ns=tuple(int(n) for n in a.ns.split(",")), methods=tuple(a.methods.split(",")),
                                model=a.model, executions=5, workers=a.workers,
                                uniform_ns=tuple(int(n) for n in a.uniform_ns.split(",") if n),
-                               range_ns=tuple(int(n) for n in a.range_ns.split(",") if n), map=a.map)
+                               range_ns=tuple(int(n) for n in a.range_ns.split(",") if n), map=a.map,
+                               separation=a.separation)
         print(run_floor_bench(cfg, a.out, resume=a.resume))
     if not a.skip_execution:  # always run afresh (one build of each roadmap)
         comparison = ExecutionComparisonConfig(map=a.map, uniform=a.uniform, uniform_n=a.uniform_n,
                                                critical_n=a.critical_n, pairs=a.pairs, min_distance=a.min_distance,
-                                               executions=a.executions, model=a.model)
+                                               executions=a.executions, model=a.model, separation=a.separation)
         print(run_execution_comparison(comparison, f"{a.out}-execution"))
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cprm.bench.floors import FloorBenchConfig, make_planner, problems, run_floor_bench, summarise, time_to
+from cprm.bench.floors import FloorBenchConfig, make_planner, problems, report_file, run_floor_bench, summarise, time_to
 from cprm.errors import CprmInputError
 from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import Preset
@@ -19,6 +19,13 @@ def test_time_to_interpolates_on_log_time():
     assert time_to(0.1, [(1.0, 0.2), (10.0, 0.8)]) == 1.0  # reached at the first budget
     assert time_to(0.9, [(1.0, 0.2), (10.0, 0.8)]) is None  # never reached
     assert time_to(0.5, [(1.0, 0.6), (2.0, 0.4), (4.0, 0.9)]) == 1.0
+
+
+def test_report_files_keep_a_dotted_name():
+    assert report_file("out/sep1.5", ".json").as_posix() == "out/sep1.5.json"
+    assert report_file("out/bench.json", ".png").as_posix() == "out/bench.png"
+    assert report_file("out/bench", ".txt").as_posix() == "out/bench.txt"
+    assert report_file("out/bench.txt", "").as_posix() == "out/bench"
 
 
 def test_problems_are_far_apart_and_repeatable():
@@ -79,9 +86,10 @@ def test_runs_of_other_reports_are_reused_into_a_new_one(tmp_path):
         run_floor_bench(more, tmp_path / "c", reuse=(tmp_path / "missing.json",))
 
 
-def test_a_report_of_another_model_or_lambda_lends_only_its_uniform_runs(tmp_path):
-    """Uniform runs do not depend on the model or λ, so they are reused across both; the
-    learned runs are not (and λ sets the critical count)."""
+def test_a_report_of_another_model_lambda_or_separation_lends_only_its_uniform_runs(tmp_path):
+    """Uniform runs do not depend on the model, λ or the critical states' spacing, so
+    they are reused across all three; the learned runs are not (and λ sets the critical
+    count). A report from before ``separation`` was a field ran plain draws."""
     preset = Preset.from_dict({"name": "floor-tiny", "family": "office",
                                "features": {"kind": "local", "dim": 2, "cell_size": 0.2, "patch": 10},
                                "network": {"type": "mlp", "hidden": [8]}, "planner": {"lam": 2.0}})
@@ -91,7 +99,8 @@ def test_a_report_of_another_model_or_lambda_lends_only_its_uniform_runs(tmp_pat
     run_floor_bench(FloorBenchConfig(**base, model=tiny), tmp_path / "a")
     first = {r["method"]: r for r in json.loads((tmp_path / "a.json").read_text())["runs"]}
     for name, cfg in (("lam", FloorBenchConfig(**base, model=tiny, lam=3.0)),
-                      ("model", FloorBenchConfig(**base, model=other))):
+                      ("model", FloorBenchConfig(**base, model=other)),
+                      ("spaced", FloorBenchConfig(**base, model=tiny, separation=1.0))):
         text = run_floor_bench(cfg, tmp_path / name, reuse=(tmp_path / "a.json",))
         runs = {r["method"]: r for r in json.loads((tmp_path / f"{name}.json").read_text())["runs"]}
         assert "1 runs reused from a" in text and runs["prm-rl"] == first["prm-rl"]
@@ -103,6 +112,17 @@ def test_a_report_of_another_model_or_lambda_lends_only_its_uniform_runs(tmp_pat
                                                resume=True)
     with pytest.raises(CprmInputError, match="lam"):
         FloorBenchConfig(lam=0.0)
+    with pytest.raises(CprmInputError, match="separation"):
+        FloorBenchConfig(separation=-0.5)
+    plain = FloorBenchConfig(**base, model=tiny, separation=0.0)
+    run_floor_bench(plain, tmp_path / "a0")
+    legacy = json.loads((tmp_path / "a0.json").read_text())
+    del legacy["config"]["separation"]
+    (tmp_path / "legacy.json").write_text(json.dumps(legacy))
+    assert "2 runs reused" in run_floor_bench(FloorBenchConfig(**base, model=tiny, separation=0.0), tmp_path / "plain",
+                                               reuse=(tmp_path / "legacy.json",))
+    assert "1 runs reused" in run_floor_bench(FloorBenchConfig(**base, model=tiny), tmp_path / "spaced2",
+                                               reuse=(tmp_path / "legacy.json",))
 
 
 def fake_run(method: str, n: int, build_s: float, solved: int) -> dict:

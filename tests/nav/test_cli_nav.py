@@ -177,11 +177,17 @@ def test_label_floors_and_plan_with_critical_prm_rl(floor, policy_file, tmp_path
     out = tmp_path / "crit.json"
     code, text, err = run(["plan", "--planner", "critical-prm-rl", "--world", floor, "--start", f"{s[0]},{s[1]}",
                            "--goal", f"{g[0]},{g[1]}", "--policy", policy_file, "--model", model, "--n", 30,
-                           "--trials", 2, "--json", out, "--plot", tmp_path / "crit.png"], capsys)
+                           "--trials", 2, "--separation", 0.5, "--json", out, "--plot", tmp_path / "crit.png"], capsys)
     assert code in (0, 1), err
     data = json.loads(out.read_text())
     k = round(2.0 * np.log(30))
     assert data["planner"] == "critical-prm-rl" and data["critical"] == list(range(k))
+    assert data["config"]["separation"] == 0.5
     assert f"{k} critical" in text
     code, _, err = run(["plan", "--planner", "critical-prm-rl", "--world", floor, "--policy", policy_file], capsys)
     assert code == 2 and "needs --model" in err
+    code, _, err = run(["plan", "--planner", "prm-rl", "--world", floor, "--policy", policy_file,
+                        "--separation", 1], capsys)
+    assert code == 2 and "--separation does not apply to planner prm-rl" in err
+    code, _, err = run(["plan", "--world", floor, "--separation", 1], capsys)
+    assert code == 2 and "--separation applies only to the learned policy planners, not to uniform" in err

@@ -102,3 +102,20 @@ def test_the_registry_builds_both_variants_and_refuses_models_that_do_not_descri
         CriticalPRMRL(world, straight_policy(), box_model, cfg)
     with pytest.raises(CprmInputError, match="must exceed"):
         CriticalPRMRL(world, straight_policy(), floor_model(lam=15.0), CriticalPRMRLConfig(n=20))
+
+
+def test_separation_spaces_the_critical_nodes(monkeypatch):
+    model = floor_model()
+    near_door(model, monkeypatch)
+    base = dict(n=40, seed=3, gamma=40.0, max_edge_length=4.0, radius=1.5, trials=2, noise=False)
+    k = round(2.0 * math.log(40))
+    plain = CriticalPRMRL(two_rooms(), straight_policy(), model, CriticalPRMRLConfig(**base, separation=0.0)).build()
+    spaced = CriticalPRMRL(two_rooms(), straight_policy(), model, CriticalPRMRLConfig(**base, separation=0.2)).build()
+
+    def closest(nodes):
+        return (np.linalg.norm(nodes[:, None] - nodes[None], axis=-1) + 1e9 * np.eye(len(nodes))).min()
+
+    assert closest(spaced.roadmap_.nodes[:k]) > 0.2 > closest(plain.roadmap_.nodes[:k])
+    assert np.all(np.linalg.norm(spaced.roadmap_.nodes[:k] - [5.0, 2.0], axis=1) < 0.6)  # still at the door
+    with pytest.raises(CprmInputError, match="separation"):
+        CriticalPRMRLConfig(separation=-1.0)

@@ -1,10 +1,12 @@
-"""Choosing critical states: the field selection, the hand-placed oracle, and the passage
-measures (coverage, bridging) the benchmark reports."""
+"""Choosing critical states: the separated proportional draw, the field selection, the
+hand-placed oracle, and the passage measures (coverage, bridging) the benchmark reports."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cprm.bench.passages import bridging, coverage, crossing_edges
 from cprm.collision import CollisionChecker
@@ -13,7 +15,7 @@ from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import FieldConfig, load_preset
 from cprm.planners.critical import ORACLE_OFFSET, CriticalConfig, CriticalPRM, OraclePRM
 from cprm.planners.registry import make
-from cprm.planners.selection import refine_by_clearance, select_field
+from cprm.planners.selection import draw_proportional, draw_separated, refine_by_clearance, select_field
 from cprm.roadmap import Roadmap
 from cprm.robots import RigidBody
 from cprm.worlds import BoxWorld, GridWorld, generate_world
@@ -285,3 +287,42 @@ def test_oracle_takes_states_placed_by_the_caller_and_keeps_the_free_ones() -> N
     np.testing.assert_array_equal(planner.states, free)
     planner.build()
     np.testing.assert_array_equal(planner.roadmap_.nodes[:40], free)
+
+
+def test_separated_draw_without_spacing_or_among_far_apart_candidates_is_the_proportional_draw() -> None:
+    rng = np.random.default_rng(0)
+    w = rng.uniform(0, 1, 50)
+    far = np.column_stack([np.arange(50) * 10.0, np.zeros(50)])  # 10 m apart
+    for separation, positions in ((0.0, np.zeros((50, 2))), (1.0, far)):
+        got = draw_separated(w, positions, 7, separation, np.random.default_rng(4))
+        np.testing.assert_array_equal(got, draw_proportional(w, 7, np.random.default_rng(4)))
+
+
+def test_separated_draw_spreads_over_peaks_that_a_proportional_draw_piles_onto() -> None:
+    """A heavy cluster and a light one 10 m apart: two plain draws nearly always land in
+    the heavy one, two draws 1 m apart take one from each."""
+    rng = np.random.default_rng(1)
+    positions = np.vstack([rng.uniform(0, 0.1, (100, 2)), 10 + rng.uniform(0, 0.1, (100, 2))])
+    w = np.concatenate([np.full(100, 100.0), np.full(100, 1.0)])
+    plain = [draw_proportional(w, 2, np.random.default_rng(s)) for s in range(50)]
+    spaced = [draw_separated(w, positions, 2, 1.0, np.random.default_rng(s)) for s in range(50)]
+    assert sum(int(np.all(p < 100)) for p in plain) >= 45
+    assert all(s[0] < 100 <= s[1] for s in spaced)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40), st.integers(0, 10**6), st.floats(0.05, 3.0))
+def test_separated_draw_keeps_its_spacing_unless_the_candidates_run_out(k: int, seed: int, separation: float) -> None:
+    """k distinct sorted indices; either all at least ``separation`` apart, or every
+    candidate predicted above 0 lies within ``separation`` of a drawn state (the first
+    pass ran out of room, and only then do later passes fill up closer)."""
+    rng = np.random.default_rng(seed)
+    positions = rng.uniform(0, 5, (60, 2))
+    w = rng.exponential(1.0, 60) * (rng.uniform(size=60) < 0.8)
+    got = draw_separated(w, positions, k, separation, rng)
+    assert len(got) == k and np.all(np.diff(got) > 0) and 0 <= got[0] and got[-1] < 60
+    d = np.linalg.norm(positions[got][:, None] - positions[got][None], axis=-1) + np.eye(k) * 1e9
+    covered = np.linalg.norm(positions[w > 0][:, None] - positions[got][None], axis=-1).min(axis=1) < separation
+    assert d.min() >= separation or covered.all()
+    with pytest.raises(CprmInputError, match="cannot draw 61"):
+        draw_separated(w, positions, 61, separation, rng)

@@ -14,6 +14,7 @@ waypoint to waypoint. ``benchmarks/bench_physical_analogue.py`` runs it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import asdict, dataclass
@@ -22,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from cprm.bench.floors import UNIFORM
+from cprm.bench.floors import UNIFORM, critical_default, report_file
 from cprm.errors import CprmInputError
 
 
@@ -42,6 +43,8 @@ class ExecutionComparisonConfig:
     seed: int = 0
     policy: str = "office-ppo"
     model: str = "office-prmrl-physical-compact"
+    #: Metres between the critical roadmap's critical states.
+    separation: float = dataclasses.field(default_factory=lambda: critical_default("separation"))
 
     def __post_init__(self) -> None:
         for name in ("uniform_n", "critical_n", "pairs", "executions"):
@@ -76,7 +79,7 @@ def compare_executions(cfg: ExecutionComparisonConfig) -> dict[str, Any]:
     with threadpool_limits(1):
         for k, kind in enumerate(kinds):
             n = cfg.uniform_n if kind in UNIFORM else cfg.critical_n
-            planner = make_planner(kind, world, policy, floors, n, cfg.seed, cfg.model)
+            planner = make_planner(kind, world, policy, floors, n, cfg.seed, cfg.model, separation=cfg.separation)
             planner.build()
             build_s = planner.build_.timings["build"]  # as the floor bench counts it
             runs = []
@@ -175,7 +178,7 @@ def run_execution_comparison(cfg: ExecutionComparisonConfig, out: str | Path) ->
     text = "\n".join([f"Execution comparison on map {cfg.map}: {cfg.pairs} problems >= {cfg.min_distance:g} m apart, "
                       f"policy {cfg.policy}, model {cfg.model}, each path executed {cfg.executions}x; "
                       f"{time.perf_counter() - t0:.0f} s wall, one core", "", *summary_lines(report)]) + "\n"
-    path.with_suffix(".txt").write_text(text)
-    path.with_suffix(".json").write_text(json.dumps(report) + "\n")
-    plot_comparison(path.with_suffix(".png"), report)
+    report_file(path, ".txt").write_text(text)
+    report_file(path, ".json").write_text(json.dumps(report) + "\n")
+    plot_comparison(report_file(path, ".png"), report)
     return text

@@ -18,7 +18,8 @@ linking within the policy's range for all):
 - ``prm-rl-range``: uniform nodes linked as far as the policy reaches (5 m), PRM-RL's
   own rule: many more edge tests than ``prm-rl``, a better-connected roadmap;
 - ``critical-prm-rl``: λ·log n nodes drawn by the model (office-prmrl-compact) from Γ·n
-  candidates and linked as far as the policy reaches, the rest within r_n;
+  candidates, at least ``separation`` apart (the planner's 1.5 m; 0: the paper's plain
+  draw), and linked as far as the policy reaches, the rest within r_n;
 - ``critical-prm-rl-sl``: the same with the SL model (office-prmrl-sl);
 - ``critical-local-prm-rl``: the model's nodes linked within r_n only.
 
@@ -28,6 +29,7 @@ office`` a small one.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -73,6 +75,8 @@ class FloorBenchConfig:
     map: str | None = None
     #: λ of the learned methods (``None``: each model's preset, 15 for the floor models).
     lam: float | None = None
+    #: Metres between the learned methods' critical states (``CriticalPRMRLConfig.separation``).
+    separation: float = dataclasses.field(default_factory=lambda: critical_default("separation"))
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.methods) - set(METHODS))
@@ -86,6 +90,8 @@ class FloorBenchConfig:
                 raise CprmInputError(f"{name} gives budgets to {method}, which is not among the methods", field=name)
         if self.lam is not None and not self.lam > 0:
             raise CprmInputError(f"lam (λ) must be positive, got {self.lam}", field="lam")
+        if not self.separation >= 0:
+            raise CprmInputError(f"separation must be >= 0 metres, got {self.separation}", field="separation")
         if self.map is not None:
             from cprm.maps import map_path
 
@@ -114,11 +120,31 @@ class FloorBenchConfig:
         return floor_name(self.floor_seed, self.map)
 
 
+def critical_default(name: str) -> Any:
+    """The default of :class:`~cprm.planners.critical_prm_rl.CriticalPRMRLConfig`'s field
+    ``name`` (bench configs record it, so that a report says what it ran)."""
+    from cprm.planners.critical_prm_rl import CriticalPRMRLConfig
+
+    return CriticalPRMRLConfig.__dataclass_fields__[name].default
+
+
 def model_field(method: str) -> str | None:
     """The config field naming the model a bench ``method`` plans with (``None``: uniform)."""
     if method in UNIFORM:
         return None
     return "sl_model" if method.endswith("-sl") else "model"
+
+
+REPORT_SUFFIXES = (".txt", ".json", ".png")
+
+
+def report_file(out: str | Path, suffix: str) -> Path:
+    """The report ``out``'s file with ``suffix`` (one of :data:`REPORT_SUFFIXES`). Only
+    those suffixes are replaced: ``Path.with_suffix`` would turn ``sep1.5`` into
+    ``sep1.txt``, and two reports into one."""
+    path = Path(out)
+    base = path.with_suffix("") if path.suffix in REPORT_SUFFIXES else path
+    return base.with_name(base.name + suffix)
 
 
 def floor_name(seed: int, map_name: str | None = None) -> str:
@@ -156,9 +182,10 @@ def problems(seed: int, count: int, min_distance: float, map_name: str | None = 
 
 
 def make_planner(method: str, world: GridWorld, policy: Any, floors: Any, n: int, seed: int,
-                 model: str | None = None, lam: float | None = None) -> Any:
+                 model: str | None = None, lam: float | None = None, separation: float | None = None) -> Any:
     """One roadmap of a bench ``method`` (the rules in this module's docstring), unbuilt;
-    ``model`` names the criticality model of a learned method, ``lam`` overrides its λ."""
+    ``model`` names the criticality model of a learned method, ``lam`` overrides its λ
+    and ``separation`` the spacing of its critical states (``None``: the planner's)."""
     from cprm.learning.model import load_model
     from cprm.planners.critical_prm_rl import CriticalPRMRL, CriticalPRMRLConfig, floor_radius
     from cprm.planners.prm_rl import PRMRL, PRMRLConfig
@@ -170,6 +197,8 @@ def make_planner(method: str, world: GridWorld, policy: Any, floors: Any, n: int
         raise CprmInputError(f"method {method} needs a criticality model", field="model")
     local = method == "critical-local-prm-rl"
     config = CriticalPRMRLConfig(n=n, seed=seed, lam=lam, critical_connection="radius" if local else "global")
+    if separation is not None:
+        config = dataclasses.replace(config, separation=separation)
     return CriticalPRMRL(world, policy, load_model(model), config, floors)
 
 
@@ -190,7 +219,8 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
     with threadpool_limits(1):
         floors = FloorSet([world], policy.config.robot.radius, PRMRLConfig.node_margin)
         field = model_field(method)
-        planner = make_planner(method, world, policy, floors, n, seed, args[field] if field else None, args["lam"])
+        planner = make_planner(method, world, policy, floors, n, seed, args[field] if field else None, args["lam"],
+                               args["separation"])
         planner.build()
         assert planner.build_ is not None and planner.roadmap_ is not None
         build_s = planner.build_.timings["build"]
@@ -323,21 +353,25 @@ def plot(path: Path, table: list[dict[str, Any]], methods: list[str], title: str
     plt.close(fig)
 
 
+#: What a report from before a field existed ran with.
+LEGACY = {"separation": 0.0}
 #: Config fields that change what any (method, n, seed) run measures.
 RUN_FIELDS = ("floor_seed", "map", "problems", "min_distance", "policy", "executions")
 
 
 def run_fields(method: str) -> tuple[str, ...]:
     """The config fields a run of ``method`` depends on: a uniform run does not depend on
-    the models or λ, so a report made with another model can lend its uniform runs."""
+    the models, λ or the spacing, so a report made with another model can lend its
+    uniform runs."""
     field = model_field(method)
-    return RUN_FIELDS if field is None else (*RUN_FIELDS, field, "lam")
+    return RUN_FIELDS if field is None else (*RUN_FIELDS, field, "lam", "separation")
 
 
 def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str]) -> dict[tuple[str, int, int], dict[str, Any]]:
     """Runs of an earlier report at ``path`` whose method depends only on fields and
     weights it shares with ``spec`` (a report from before digests were recorded is
-    matched by names; one from before ``lam`` was a field ran each model's preset λ)."""
+    matched by names; one from before ``lam`` was a field ran each model's preset λ, and
+    one from before ``separation``, plain draws: :data:`LEGACY`)."""
     if not path.exists():
         return {}
     old = json.loads(path.read_text())
@@ -346,7 +380,7 @@ def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str]) -> dict
     def same(method: str) -> bool:
         field = model_field(method)
         weights = [spec["policy"]] + ([spec[field]] if field else [])
-        return (all(config.get(k) == spec[k] for k in run_fields(method))
+        return (all(config.get(k, LEGACY.get(k)) == spec[k] for k in run_fields(method))
                 and all(old_digests.get(w, digests.get(w)) == digests.get(w) for w in weights))
 
     return {(r["method"], r["n"], r["seed"]): r for r in old.get("runs", []) if same(r["method"])}
@@ -370,7 +404,7 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
             raise CprmInputError(f"{other}: no such report to reuse runs from", field="reuse")
         done.update(_reusable(Path(other), spec, digests))
     if resume:
-        done.update(_reusable(path.with_suffix(".json"), spec, digests))
+        done.update(_reusable(report_file(path, ".json"), spec, digests))
     todo = [t for t in tasks if t not in done]
     t0 = time.perf_counter()
     if cfg.workers == 1 or len(todo) <= 1:
@@ -389,17 +423,19 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     title = (f"{where}, {cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
     lines, summary = summarise(results, list(cfg.methods))
     cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
-    sources = " and ".join([*(str(Path(r).with_suffix("").name) for r in reuse), *(["the previous report"] if resume else [])])
+    sources = " and ".join([*(report_file(r, "").name for r in reuse), *(["the previous report"] if resume else [])])
     reused = f", {len(tasks) - len(todo)} runs reused from {sources}" if len(todo) < len(tasks) else ""
     models = f"models {' / '.join(cfg.models)}" if cfg.models else "no model"
     if cfg.lam is not None and cfg.models:
         models += f" at λ = {cfg.lam:g}"
+    if cfg.separation and cfg.models:
+        models += f", critical states >= {cfg.separation:g} m apart"
     text = "\n".join([f"Critical PRM-RL bench: {title}; {models}; "
                       f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s){reused}", "",
                       *lines, "", *cost]) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.with_suffix(".txt").write_text(text)
+    report_file(path, ".txt").write_text(text)
     report = {"config": spec, "digests": digests, "runs": results, **summary}
-    path.with_suffix(".json").write_text(json.dumps(report, indent=1) + "\n")
-    plot(path.with_suffix(".png"), summary["table"], list(cfg.methods), title)
+    report_file(path, ".json").write_text(json.dumps(report, indent=1) + "\n")
+    plot(report_file(path, ".png"), summary["table"], list(cfg.methods), title)
     return text

@@ -95,6 +95,8 @@ def summary(result: Any, connection: str) -> str:
                  help="prm-rl: longest edge tried, in metres (default 5)."),
     click.option("--trials", type=int, default=None,
                  help="prm-rl: noisy rollouts per edge, all of which must succeed (default 20)."),
+    click.option("--separation", type=float, default=None,
+                 help="critical-prm-rl: metres between critical states (default 1.5; 0: the paper's plain draw)."),
 )
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the result as JSON.")
 @click.option("--save-roadmap", is_flag=True, help="Put the roadmap's states and edges into the JSON (large).")
@@ -102,7 +104,7 @@ def summary(result: Any, connection: str) -> str:
 def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: int, seed: int, connection: str,
          gamma_multiplier: float, query_connection: str | None, resolution: float | None, model: str | None,
          lam: float | None, gamma: float | None, time_limit: float, robot: str, robot_radius: float | None,
-         policy: str | None, max_edge_length: float | None, trials: int | None,
+         policy: str | None, max_edge_length: float | None, trials: int | None, separation: float | None,
          json_out: str | None, save_roadmap: bool, plot_out: str | None) -> None:
     """Plan from start to goal in a world file."""
     if json_out:
@@ -119,6 +121,7 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
             ("--robot", robot != "point"), ("--robot-radius", robot_radius is not None),
             ("--model", model is not None and not learned), ("--lam", lam is not None and not learned),
             ("--candidates-per-sample", gamma is not None and not learned),
+            ("--separation", separation is not None and not learned),
             ("--connection", connection != "radius"), ("--gamma-multiplier", gamma_multiplier != 1.1),
             ("--query-connection", query_connection is not None), ("--resolution", resolution is not None),
             ("--time-limit", time_limit != 1.0)) if given]
@@ -126,7 +129,9 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
             raise CprmInputError(f"{unused[0]} does not apply to planner {planner}: its robot is the policy's disc and "
                                  "its edges are policy rollouts")
         return plan_with_policy(world_path, start, goal, n, seed, policy, max_edge_length, trials, json_out,
-                                save_roadmap, plot_out, planner, model, lam, gamma)
+                                save_roadmap, plot_out, planner, model, lam, gamma, separation)
+    if separation is not None:
+        raise CprmInputError(f"--separation applies only to the learned policy planners, not to {planner}")
     policy_only = [flag for flag, value in (("--policy", policy), ("--max-edge-length", max_edge_length),
                                             ("--trials", trials)) if value is not None]
     if policy_only:
@@ -192,7 +197,7 @@ def draw(out: str, world: World, checker: CollisionChecker, result: Any, planner
 def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: int | None, seed: int, policy: str | None,
                      max_edge_length: float | None, trials: int | None, json_out: str | None, save_roadmap: bool,
                      plot_out: str | None, planner: str = "prm-rl", model: str | None = None,
-                     lam: float | None = None, gamma: float | None = None) -> None:
+                     lam: float | None = None, gamma: float | None = None, separation: float | None = None) -> None:
     """``cprm plan --planner prm-rl`` (or ``critical-prm-rl``, ``critical-local-prm-rl``):
     a roadmap of policy rollouts on a floor (ROS map or grid)."""
     from cprm.cli.nav import load_floor
@@ -209,6 +214,8 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
     else:
         from cprm.learning.model import load_model
 
+        if separation is not None:
+            extra["separation"] = separation
         config = CriticalPRMRLConfig(seed=seed, lam=lam, gamma=gamma, **extra)
         if model is None:
             raise CprmInputError(f"planner {planner} needs --model (a floor-plan model such as office-prmrl-compact)")

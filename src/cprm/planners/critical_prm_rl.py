@@ -5,7 +5,9 @@ A build with budget n, a criticality model and the constants Γ and λ:
 
 1. the model's input y: the floor's occupancy at the model's cell size;
 2. k = round(λ·log n) critical states drawn from Γ·n uniform free candidates with
-   probability proportional to the predicted criticality;
+   probability proportional to the predicted criticality, each at least
+   ``separation`` (1.5 m) from those drawn before it (0: the paper's plain draw,
+   which piles states onto the same corridor);
 3. n − k uniform free states;
 4. ordinary pairs within r_n (``radius``; default the PRM* radius of the n − k uniform
    states over the floor's free area, at most the policy's range);
@@ -35,7 +37,7 @@ from cprm.nav.policy import NavPolicy
 from cprm.planners.base import BuildInfo
 from cprm.planners.critical import CRITICAL_CONNECTIONS, critical_count
 from cprm.planners.prm_rl import PRMRL, FloorPRM, PRMRLConfig
-from cprm.planners.selection import draw_proportional
+from cprm.planners.selection import draw_separated
 from cprm.roadmap import prm_star_radius
 from cprm.worlds.grid import GridWorld
 
@@ -56,6 +58,11 @@ class CriticalPRMRLConfig(PRMRLConfig):
     critical_connection: Literal["global", "radius"] = "global"
     #: Multiplier of the PRM* radius when ``radius`` is not given.
     gamma_multiplier: float = 1.1
+    #: Metres: a critical state is drawn only at least this far from those drawn before
+    #: it (:func:`~cprm.planners.selection.draw_separated`); 0 is Algorithm 1's plain
+    #: proportional draw. 1.5 m is from a sweep of 1, 1.5 and 2 m on the held-out bench
+    #: floor, all of which beat plain draws there (README, "Spacing the critical nodes").
+    separation: float = 1.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -69,6 +76,9 @@ class CriticalPRMRLConfig(PRMRLConfig):
         if not self.gamma_multiplier > 0:
             raise CprmInputError(f"gamma_multiplier must be positive, got {self.gamma_multiplier}",
                                  field="gamma_multiplier")
+        if not self.separation >= 0:
+            raise CprmInputError(f"separation (metres between critical states) must be >= 0, got {self.separation}",
+                                 field="separation")
 
 
 def floor_radius(floors: FloorSet, n: int, max_edge_length: float, gamma_multiplier: float = 1.1) -> float:
@@ -120,7 +130,7 @@ class CriticalPRMRL(PRMRL):
         model_t: dict[str, float] = {}
         scores = self.model.predict(self.world, candidates, inputs=inputs, timings=model_t)
         t2 = time.perf_counter()
-        chosen = draw_proportional(scores, k, self.rng)
+        chosen = draw_separated(scores, candidates, k, cfg.separation, self.rng)
         uniform, _ = self.floors.sample_starts(self.rng, 0, n - k)
         nodes = np.vstack([candidates[chosen], uniform])
         t3 = time.perf_counter()

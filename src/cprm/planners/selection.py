@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from cprm.collision import CollisionChecker
 from cprm.errors import CprmInputError
@@ -55,6 +56,9 @@ FloatArray = NDArray[np.float64]
 #: Clearance counts up to this many lattice steps in refinement (farther than that
 #: from every wall, a pose is in no passage).
 REFINE_CAP_STEPS = 2.0
+#: Spacing, as a fraction of the asked one, below which :func:`draw_separated`'s last
+#: pass fills up without any.
+MIN_SEPARATION = 1 / 16
 #: Field cells per axis for exact-input models, which have no grid of their own.
 DEFAULT_FIELD_CELLS = {2: 100, 3: 36}
 
@@ -76,6 +80,53 @@ def draw_proportional(weights: NDArray[np.float64], k: int, rng: np.random.Gener
     p = np.maximum(w, 0.0) + floor
     keys = rng.standard_exponential(len(p)) / p
     return np.sort(np.argpartition(keys, k - 1)[:k]) if k < len(p) else np.arange(len(p))
+
+
+def draw_separated(weights: NDArray[np.float64], positions: NDArray[np.float64], k: int, separation: float,
+                   rng: np.random.Generator) -> NDArray[np.intp]:
+    """k distinct indices drawn as :func:`draw_proportional` does, each kept only if it
+    lies at least ``separation`` from those kept before it (Poisson-disc thinning of the
+    proportional draw). If fewer than k survive, further passes over the same draw order
+    fill up at half the spacing each, the last at none; only that last pass takes states
+    predicted at 0 (a far state of no criticality is no better than a close one).
+
+    Why: criticality peaks over a whole corridor or door, not at one point, and
+    proportional draws from Γ·n candidates land many states on the same peak. Globally
+    linked states that close see the same nodes, so each extra one adds edge tests and
+    little reach. On the held-out bench floor at n = 200, plain draws hold twice the
+    pairs within the policy's 5 m that as many uniform states do, and draws 1.5 m apart
+    1.2 times (``benchmarks/bench_critical_spacing.py``).
+    """
+    w = np.asarray(weights, dtype=np.float64)
+    if k > len(w):
+        raise CprmInputError(f"cannot draw {k} critical states from {len(w)} candidates")
+    if k == 0 or separation <= 0:
+        return draw_proportional(w, k, rng)
+    floor = 1e-12 * max(float(w.max(initial=0.0)), 1.0)
+    order = np.argsort(rng.standard_exponential(len(w)) / (np.maximum(w, 0.0) + floor), kind="stable")
+    tree = cKDTree(positions)
+    predicted = w > 0
+    kept = np.zeros(len(w), dtype=bool)
+    keep: list[int] = []
+    radius = separation
+    while len(keep) < k:  # each pass over the draw order halves the spacing of the one before
+        near = tree.query_ball_point(positions, radius) if radius >= MIN_SEPARATION * separation else None
+        blocked = kept.copy()
+        if near is not None:  # a spaced pass draws only states predicted critical at all
+            blocked |= ~predicted
+            for i in keep:
+                blocked[near[i]] = True
+        for i in order[~blocked[order]].tolist():
+            if blocked[i]:
+                continue
+            keep.append(i)
+            kept[i] = blocked[i] = True
+            if len(keep) == k:
+                break
+            if near is not None:
+                blocked[near[i]] = True
+        radius /= 2
+    return np.sort(np.asarray(keep, dtype=np.intp))
 
 
 @dataclass
