@@ -76,15 +76,21 @@ def draw_proportional(weights: NDArray[np.float64], k: int, rng: np.random.Gener
         raise CprmInputError(f"cannot draw {k} critical states from {len(w)} candidates")
     if k == 0:
         return np.zeros(0, dtype=np.intp)
+    keys = _draw_keys(w, rng)
+    return np.sort(np.argpartition(keys, k - 1)[:k]) if k < len(w) else np.arange(len(w))
+
+
+def _draw_keys(w: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
+    """Efraimidis and Spirakis' keys E_i / w_i: drawing in increasing key order is drawing
+    in proportion to ``w`` without replacement. States predicted at exactly 0 keep a
+    vanishing weight, so that every state has a finite key."""
     floor = 1e-12 * max(float(w.max(initial=0.0)), 1.0)
-    p = np.maximum(w, 0.0) + floor
-    keys = rng.standard_exponential(len(p)) / p
-    return np.sort(np.argpartition(keys, k - 1)[:k]) if k < len(p) else np.arange(len(p))
+    return rng.standard_exponential(len(w)) / (np.maximum(w, 0.0) + floor)
 
 
 def draw_separated(weights: NDArray[np.float64], positions: NDArray[np.float64], k: int, separation: float,
                    rng: np.random.Generator) -> NDArray[np.intp]:
-    """k distinct indices drawn as :func:`draw_proportional` does, each kept only if it
+    """k distinct indices drawn in :func:`draw_proportional`'s key order, each kept only if it
     lies at least ``separation`` from those kept before it (Poisson-disc thinning of the
     proportional draw). If fewer than k survive, further passes over the same draw order
     fill up at half the spacing each, the last at none; only that last pass takes states
@@ -102,8 +108,7 @@ def draw_separated(weights: NDArray[np.float64], positions: NDArray[np.float64],
         raise CprmInputError(f"cannot draw {k} critical states from {len(w)} candidates")
     if k == 0 or separation <= 0:
         return draw_proportional(w, k, rng)
-    floor = 1e-12 * max(float(w.max(initial=0.0)), 1.0)
-    order = np.argsort(rng.standard_exponential(len(w)) / (np.maximum(w, 0.0) + floor), kind="stable")
+    order = np.argsort(_draw_keys(w, rng), kind="stable")
     tree = cKDTree(positions)
     predicted = w > 0
     kept = np.zeros(len(w), dtype=bool)
