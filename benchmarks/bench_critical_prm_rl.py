@@ -6,7 +6,7 @@ Writes benchmarks/results/critical-prm-rl.{txt,json,png}.
 Run: .venv/bin/python benchmarks/bench_critical_prm_rl.py [--ns 100,200,300,400] [--workers 2]
          [--uniform-ns 600,800,1200] [--methods prm-rl-range --range-ns 500] [--resume]
          [--reuse benchmarks/results/prm-rl-seeds.json] [--model office-prmrl] [--lam 10]
-         [--separation 1.5]
+         [--separation 1.5] [--bootstrap 2000]
 
 A report made with another --model, --lam or --separation still lends its uniform runs
 (--reuse).
@@ -38,6 +38,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--uniform-ns", default="", help="Extra budgets for prm-rl only, e.g. 600,800,1200.")
     parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
+    parser.add_argument("--bootstrap", type=int, default=FloorBenchConfig.bootstrap,
+                        help="Bootstrap resamples behind the intervals of the time ratios (0: none).")
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
     parser.add_argument("--reuse", default="", help="Comma-separated other reports (.json) whose matching runs count.")
     parser.add_argument("--out", default="benchmarks/results/critical-prm-rl")
@@ -46,7 +48,8 @@ def main() -> None:
                            tuple(int(s) for s in a.seeds.split(",")), tuple(a.methods.split(",")), a.policy, a.model,
                            a.sl_model, a.executions, a.workers,
                            tuple(int(n) for n in a.uniform_ns.split(",") if n),
-                           tuple(int(n) for n in a.range_ns.split(",") if n), lam=a.lam, separation=a.separation)
+                           tuple(int(n) for n in a.range_ns.split(",") if n), lam=a.lam, separation=a.separation,
+                           bootstrap=a.bootstrap)
     print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
 
 

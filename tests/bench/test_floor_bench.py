@@ -8,17 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from cprm.bench.floors import FloorBenchConfig, make_planner, problems, report_file, run_floor_bench, summarise, time_to
+from cprm.bench.floors import FloorBenchConfig, make_planner, problems, report_file, run_floor_bench, summarise
 from cprm.errors import CprmInputError
 from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import Preset
-
-
-def test_time_to_interpolates_on_log_time():
-    assert time_to(0.5, [(10.0, 0.8), (1.0, 0.2)]) == pytest.approx(math.sqrt(10.0))
-    assert time_to(0.1, [(1.0, 0.2), (10.0, 0.8)]) == 1.0  # reached at the first budget
-    assert time_to(0.9, [(1.0, 0.2), (10.0, 0.8)]) is None  # never reached
-    assert time_to(0.5, [(1.0, 0.6), (2.0, 0.4), (4.0, 0.9)]) == 1.0
 
 
 def test_report_files_keep_a_dotted_name():

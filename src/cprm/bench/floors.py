@@ -8,7 +8,9 @@ and seeds, mean computation time (build plus the mean query), mean path cost of
 successes, and the success of executing each returned path ``executions`` times with
 the noisy policy (waypoint to waypoint). Then the time each method needs to reach a
 success rate, interpolated on log time between budgets, and its ratio to uniform
-PRM-RL.
+PRM-RL, with a bootstrap interval of each ratio and the problems no method solves in
+half its runs (:mod:`cprm.bench.curves`): near a curve's plateau one problem moves a
+time-to-90% ratio a lot, and the interval says how much.
 
 Methods (the same policy, 20/20 rollout rule, early-stopping edge tests and start/goal
 linking within the policy's range for all):
@@ -40,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from cprm.bench.curves import bootstrap_ratios, hard_problems, interval_lines, time_to
 from cprm.errors import CprmInputError
 from cprm.worlds.grid import GridWorld
 
@@ -77,13 +80,17 @@ class FloorBenchConfig:
     lam: float | None = None
     #: Metres between the learned methods' critical states (``CriticalPRMRLConfig.separation``).
     separation: float = dataclasses.field(default_factory=lambda: critical_default("separation"))
+    #: Bootstrap resamples behind the report's intervals of the time ratios (0: none).
+    bootstrap: int = 2000
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.methods) - set(METHODS))
         if unknown:
             raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
-        if self.problems < 1 or self.executions < 0 or self.workers < 1 or not self.ns or not self.seeds:
-            raise CprmInputError("problems and workers must be >= 1, executions >= 0, and ns and seeds non-empty")
+        if (self.problems < 1 or self.executions < 0 or self.workers < 1 or self.bootstrap < 0 or not self.ns
+                or not self.seeds):
+            raise CprmInputError("problems and workers must be >= 1, executions and bootstrap >= 0, and ns and seeds "
+                                 "non-empty")
         for name, extra, method in (("uniform_ns", self.uniform_ns, "prm-rl"),
                                     ("range_ns", self.range_ns, "prm-rl-range")):
             if extra and method not in self.methods:
@@ -239,21 +246,6 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
             "problems": rows}
 
 
-def time_to(rate: float, points: list[tuple[float, float]]) -> float | None:
-    """Computation time at which a success curve (time, success) first reaches ``rate``,
-    interpolated linearly in log time between budgets."""
-    pts = sorted(points)
-    if not pts:
-        return None
-    if pts[0][1] >= rate:
-        return pts[0][0]
-    for (t0, s0), (t1, s1) in zip(pts, pts[1:]):
-        if s0 < rate <= s1:
-            f = (rate - s0) / (s1 - s0)
-            return math.exp(math.log(t0) + f * (math.log(t1) - math.log(t0)))
-    return None
-
-
 def network_cost(models: list[str], world: GridWorld) -> list[str]:
     """Seconds per candidate of each model's network on one core (untrained weights: the
     cost does not depend on them)."""
@@ -326,6 +318,33 @@ def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[s
                 cells.append(f"{t:.1f} s" + (f" ({', '.join(ratios)})" if ratios else ""))
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return lines, {"table": table, "time_to": reach}
+
+
+#: Success rates whose time ratios get bootstrap intervals.
+INTERVAL_LEVELS = (0.75, 0.9)
+
+
+def confidence_lines(results: list[dict[str, Any]], methods: list[str], rounds: int,
+                     summary: dict[str, Any]) -> list[str]:
+    """The report's intervals of the time ratios and its hard problems; both go into
+    ``summary`` too (an infinite bound as ``null``). Every learned method is timed
+    against each uniform baseline, and the other learned methods against
+    ``critical-prm-rl`` too (where the SL ablation should fall behind it)."""
+    learned = [m for m in methods if m not in UNIFORM]
+    pairs = [(m, u) for m in learned for u in UNIFORM if u in methods]
+    if "critical-prm-rl" in methods:
+        pairs += [(m, "critical-prm-rl") for m in learned if m != "critical-prm-rl"]
+    intervals = bootstrap_ratios(results, pairs, INTERVAL_LEVELS, rounds) if rounds and pairs else []
+    hard = hard_problems(results, methods)
+    summary["intervals"] = [{k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                             for k, v in asdict(iv).items()} for iv in intervals]
+    summary["hard_problems"] = hard
+    lines = interval_lines(intervals, rounds) if intervals else []
+    if hard:
+        problems = len(results[0]["problems"])
+        lines += ["", f"Problems every method solves in under half its runs at its largest budget: "
+                  f"{', '.join(map(str, hard))} ({len(hard)} of {problems})."]
+    return lines
 
 
 def plot(path: Path, table: list[dict[str, Any]], methods: list[str], title: str) -> None:
@@ -422,6 +441,7 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
              else f"{cfg.floor_name} ({PARAMS['size_min']:g} m, clutter {PARAMS['clutter']:g})")
     title = (f"{where}, {cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
     lines, summary = summarise(results, list(cfg.methods))
+    lines += confidence_lines(results, list(cfg.methods), cfg.bootstrap, summary)
     cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
     sources = " and ".join([*(report_file(r, "").name for r in reuse), *(["the previous report"] if resume else [])])
     reused = f", {len(tasks) - len(todo)} runs reused from {sources}" if len(todo) < len(tasks) else ""
