@@ -122,7 +122,7 @@ def _ratio(base: float | None, method: float | None) -> float:
 
 def hard_problems(results: Sequence[dict[str, Any]], methods: Sequence[str], below: float = 0.5) -> list[int]:
     """Problems that every method solves in fewer than ``below`` of its runs at its
-    largest budget: no method's curve can rise above the share of the others."""
+    largest budget: whatever the method, they hold its curve's plateau down."""
     rates = []
     for m in methods:
         grid = budgets(results, m)
@@ -137,9 +137,9 @@ def interval_lines(intervals: Sequence[RatioInterval], rounds: int) -> list[str]
     """A Markdown table of the intervals, one row per method and base."""
     levels = sorted({iv.level for iv in intervals})
     confidence = intervals[0].confidence if intervals else 0.95
-    head = ["", f"Time ratios with {confidence:.0%} intervals over {rounds} bootstrap resamples "
-            "(problems, and per budget the roadmap seeds); ∞: the baseline did not reach the rate in that "
-            "resample; 'sooner': share of resamples in which the method was faster.", "",
+    head = ["", f"Time ratios, baseline's time over the method's: median [{confidence:.0%} interval] over {rounds} "
+            "bootstrap resamples (problems, and per budget the roadmap seeds); ∞: the baseline did not reach the "
+            "rate in that resample; 'sooner': share of resamples in which the method was faster.", "",
             "| method | vs | " + " | ".join(f"time to {lv:.0%}" for lv in levels) + " |",
             "|---|---|" + "---|" * len(levels)]
     rows: dict[tuple[str, str], dict[float, RatioInterval]] = {}
