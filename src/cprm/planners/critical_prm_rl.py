@@ -61,7 +61,9 @@ class CriticalPRMRLConfig(PRMRLConfig):
     #: Metres: a critical state is drawn only at least this far from those drawn before
     #: it (:func:`~cprm.planners.selection.draw_separated`); 0 is Algorithm 1's plain
     #: proportional draw. 1.5 m is from a sweep of 1, 1.5 and 2 m on the held-out bench
-    #: floor, all of which beat plain draws there (README, "Spacing the critical nodes").
+    #: floor, all of which beat plain draws there; on a second floor swept afterwards
+    #: (0–3 m) every spacing beat plain draws too, 2 m slightly more (README, "Spacing
+    #: the critical nodes").
     separation: float = 1.5
 
     def __post_init__(self) -> None:
