@@ -33,6 +33,8 @@ def test_problems_are_far_apart_and_repeatable():
 def test_bad_config_is_refused():
     with pytest.raises(CprmInputError, match="unknown method 'rrt'"):
         FloorBenchConfig(methods=("rrt",))
+    with pytest.raises(CprmInputError, match="executions and bootstrap >= 0"):
+        FloorBenchConfig(bootstrap=-1)
     with pytest.raises(CprmInputError, match="method critical-prm-rl needs a criticality model"):
         make_planner("critical-prm-rl", None, None, None, 100, 0)
 
