@@ -95,10 +95,9 @@ class FloorBenchConfig:
                                     ("range_ns", self.range_ns, "prm-rl-range")):
             if extra and method not in self.methods:
                 raise CprmInputError(f"{name} gives budgets to {method}, which is not among the methods", field=name)
-        if self.lam is not None and not self.lam > 0:
-            raise CprmInputError(f"lam (λ) must be positive, got {self.lam}", field="lam")
-        if not self.separation >= 0:
-            raise CprmInputError(f"separation must be >= 0 metres, got {self.separation}", field="separation")
+        from cprm.planners.critical_prm_rl import CriticalPRMRLConfig
+
+        CriticalPRMRLConfig(lam=self.lam, separation=self.separation)  # the planner's own checks, before any run
         if self.map is not None:
             from cprm.maps import map_path
 
@@ -203,9 +202,8 @@ def make_planner(method: str, world: GridWorld, policy: Any, floors: Any, n: int
     if model is None:
         raise CprmInputError(f"method {method} needs a criticality model", field="model")
     local = method == "critical-local-prm-rl"
-    config = CriticalPRMRLConfig(n=n, seed=seed, lam=lam, critical_connection="radius" if local else "global")
-    if separation is not None:
-        config = dataclasses.replace(config, separation=separation)
+    config = CriticalPRMRLConfig(n=n, seed=seed, lam=lam, critical_connection="radius" if local else "global",
+                                 separation=critical_default("separation") if separation is None else separation)
     return CriticalPRMRL(world, policy, load_model(model), config, floors)
 
 
