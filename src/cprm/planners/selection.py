@@ -72,12 +72,17 @@ def draw_proportional(weights: NDArray[np.float64], k: int, rng: np.random.Gener
     predicted at exactly 0 keep a vanishing weight so that k draws always exist.
     """
     w = np.asarray(weights, dtype=np.float64)
-    if k > len(w):
-        raise CprmInputError(f"cannot draw {k} critical states from {len(w)} candidates")
+    _check_count(k, len(w))
     if k == 0:
         return np.zeros(0, dtype=np.intp)
     keys = _draw_keys(w, rng)
     return np.sort(np.argpartition(keys, k - 1)[:k]) if k < len(w) else np.arange(len(w))
+
+
+def _check_count(k: int, candidates: int) -> None:
+    """Both draws need k distinct candidates (the spaced one would otherwise never end)."""
+    if k > candidates:
+        raise CprmInputError(f"cannot draw {k} critical states from {candidates} candidates")
 
 
 def _draw_keys(w: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
@@ -104,8 +109,7 @@ def draw_separated(weights: NDArray[np.float64], positions: NDArray[np.float64],
     1.2 times (``benchmarks/bench_critical_spacing.py``).
     """
     w = np.asarray(weights, dtype=np.float64)
-    if k > len(w):
-        raise CprmInputError(f"cannot draw {k} critical states from {len(w)} candidates")
+    _check_count(k, len(w))
     if k == 0 or separation <= 0:
         return draw_proportional(w, k, rng)
     order = np.argsort(_draw_keys(w, rng), kind="stable")
