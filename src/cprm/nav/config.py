@@ -95,7 +95,8 @@ class NoiseConfig:
 @dataclass
 class RewardConfig:
     """Our reward, per step: ``goal`` on arrival, ``collision`` on a hit (both end the
-    episode), ``progress`` per metre of straight-line distance gained towards the goal,
+    episode), ``progress`` per metre gained towards the goal (straight-line distance, or
+    the shortest way's where training gives the goal a geodesic field),
     ``-clearance`` times how far the gap to the nearest wall falls under
     ``clearance_margin`` (m), ``-step`` every step and ``-turn`` times ``|w| / w_max``."""
 

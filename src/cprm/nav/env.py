@@ -9,7 +9,8 @@ The action is the normalised command ``a`` in ``[-1, 1]^2`` (SB3's Gaussian poli
 work best with symmetric bounds): ``v = v_max (a_0 + 1) / 2``, ``w = w_max a_1``. The
 observation is :meth:`NavSim.observe`'s. Each episode draws a floor, a start and a
 reachable goal at a straight-line distance in the current ``goal_range`` (the
-curriculum widens it during training).
+curriculum widens it during training). Given :class:`~cprm.nav.geodesic.GoalFields`,
+the goal comes from that pool instead and progress is paid along the shortest way.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from cprm.errors import CprmInputError
 from cprm.nav.config import NavConfig
 from cprm.nav.floors import FloorSet
+from cprm.nav.geodesic import GoalFields
 from cprm.nav.sim import NavSim
 
 
@@ -56,9 +58,12 @@ class NavVecEnv(VecEnv):
     """
 
     def __init__(self, floors: FloorSet, config: NavConfig | None = None, n_envs: int = 64,
-                 goal_range: tuple[float, float] = (1.0, 10.0), seed: int = 0):
+                 goal_range: tuple[float, float] = (1.0, 10.0), seed: int = 0, goal_fields: GoalFields | None = None):
         self.config = config or NavConfig()
         self.sim = NavSim(floors, self.config, n_envs, np.random.default_rng(seed))
+        if goal_fields is not None and goal_fields.floors is not floors:
+            raise CprmInputError("goal_fields were computed for another floor set", field="goal_fields")
+        self.sim.goal_fields = goal_fields
         self.render_mode = None
         obs_space, act_space = spaces(self.config)
         super().__init__(n_envs, obs_space, act_space)
@@ -70,8 +75,11 @@ class NavVecEnv(VecEnv):
         self.outcomes: list[tuple[bool, bool, float]] = []
 
     def _new_episodes(self, idx: NDArray[np.intp]) -> None:
-        floors = self.sim.rng.integers(0, self.sim.floors.n_floors, idx.size)
-        self.sim.sample_episodes(idx, self.goal_range[0], self.goal_range[1], floors)
+        if self.sim.goal_fields is not None:
+            self.sim.sample_pool_episodes(idx, self.goal_range[0], self.goal_range[1])
+        else:
+            floors = self.sim.rng.integers(0, self.sim.floors.n_floors, idx.size)
+            self.sim.sample_episodes(idx, self.goal_range[0], self.goal_range[1], floors)
         self._returns[idx] = 0.0
         self._lengths[idx] = 0
 

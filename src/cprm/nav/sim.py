@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from cprm.errors import CprmInputError
 from cprm.nav.config import NavConfig
 from cprm.nav.floors import FloatArray, FloorSet
+from cprm.nav.geodesic import GoalFields
 
 BoolArray = NDArray[np.bool_]
 
@@ -69,14 +70,19 @@ class NavSim:
         self.last_action = np.zeros((b, 2))
         self.steps = np.zeros(b, dtype=np.int64)
         self.step_limit = np.ones(b, dtype=np.int64)
+        #: Pool goals with geodesic fields (training); a robot whose ``goal_field`` is
+        #: one of them is paid for progress along the shortest way, others straight.
+        self.goal_fields: GoalFields | None = None
+        self.goal_field = np.full(b, -1, dtype=np.int64)
         self._distance = np.zeros(b)
 
     # -- episodes ---------------------------------------------------------------------
 
     def reset(self, which: NDArray[np.intp] | BoolArray, pose: FloatArray, goal: FloatArray,
-              floor: NDArray[np.int64] | int | None = None) -> None:
+              floor: NDArray[np.int64] | int | None = None, goal_field: NDArray[np.intp] | None = None) -> None:
         """Start new episodes for robots ``which`` (indices or a mask) at ``pose[k, 3]``
-        towards ``goal[k, 2]``, optionally on other floors."""
+        towards ``goal[k, 2]``, optionally on other floors. ``goal_field[k]`` names the
+        goal's entry in :attr:`goal_fields` (its geodesic field), or -1 for none."""
         idx = np.flatnonzero(which) if np.asarray(which).dtype == np.bool_ else np.asarray(which, dtype=np.intp)
         if idx.size == 0:
             return
@@ -88,8 +94,11 @@ class NavSim:
         self.goal_estimate[idx] = self.goal[idx] + (self.rng.normal(0.0, noise, (idx.size, 2)) if noise else 0.0)
         self.last_action[idx] = 0.0
         self.steps[idx] = 0
-        self._distance[idx] = np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1)
-        self.step_limit[idx] = self.time_limit(self._distance[idx])
+        self.goal_field[idx] = -1 if goal_field is None else goal_field
+        if (self.goal_field[idx] >= 0).any() and self.goal_fields is None:
+            raise CprmInputError("goal_field names a geodesic field, but the simulator holds none", field="goal_field")
+        self.step_limit[idx] = self.time_limit(np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1))
+        self._distance[idx] = self._progress_distance(idx, self.pose[idx, :2])
 
     def retarget(self, which: NDArray[np.intp], goal: FloatArray) -> None:
         """Give robots ``which`` a new goal without stopping them (the next waypoint of
@@ -101,8 +110,19 @@ class NavSim:
         noise = self.config.noise.goal_std
         self.goal_estimate[idx] = self.goal[idx] + (self.rng.normal(0.0, noise, (idx.size, 2)) if noise else 0.0)
         self.steps[idx] = 0
+        self.goal_field[idx] = -1
         self._distance[idx] = np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1)
         self.step_limit[idx] = self.time_limit(self._distance[idx])
+
+    def _progress_distance(self, idx: NDArray[np.intp], xy: FloatArray) -> FloatArray:
+        """How far robots ``idx`` at ``xy`` are from their goals, for the progress reward:
+        along the shortest way where the goal has a geodesic field, straight otherwise."""
+        d = np.linalg.norm(self.goal[idx] - xy, axis=1)
+        field = self.goal_field[idx]
+        geo = np.flatnonzero(field >= 0)
+        if geo.size and self.goal_fields is not None:
+            d[geo] = self.goal_fields.distance(field[geo], xy[geo])
+        return d
 
     def time_limit(self, distance: FloatArray) -> NDArray[np.int64]:
         """Steps an episode over ``distance`` metres may take."""
@@ -120,6 +140,22 @@ class NavSim:
         goal, found = self.floors.sample_goals(self.rng, f, cells, distance_lo, distance_hi)
         heading = self.rng.uniform(-np.pi, np.pi, idx.size)
         self.reset(idx, np.column_stack([xy, heading]), goal, f)
+        return found
+
+    def sample_pool_episodes(self, which: NDArray[np.intp], distance_lo: float, distance_hi: float) -> BoolArray:
+        """Reset robots ``which`` towards random goals of :attr:`goal_fields`, from
+        random starts (random headings) in the goal's region at straight-line distances
+        in ``[lo, hi]``; returns which found such a start."""
+        if self.goal_fields is None:
+            raise CprmInputError("the simulator holds no goal pool to sample from", field="goal_fields")
+        idx = np.asarray(which, dtype=np.intp)
+        pool = self.goal_fields.sample(self.rng, idx.size)
+        f = self.goal_fields.floor[pool]
+        cells = self.goal_fields.cell[pool]
+        # the start is drawn around the goal the way a goal is drawn around a start
+        xy, found = self.floors.sample_goals(self.rng, f, cells, distance_lo, distance_hi)
+        heading = self.rng.uniform(-np.pi, np.pi, idx.size)
+        self.reset(idx, np.column_stack([xy, heading]), self.floors.free_xy[cells], f, goal_field=pool)
         return found
 
     # -- sensing ----------------------------------------------------------------------
@@ -183,9 +219,10 @@ class NavSim:
         timed_out = (self.steps[idx] >= self.step_limit[idx]) & ~reached & ~collided
 
         rw = c.reward
-        reward = rw.progress * (self._distance[idx] - dist)
+        progress_dist = self._progress_distance(idx, pose[:, :2])
+        reward = rw.progress * (self._distance[idx] - progress_dist)
         reward -= rw.clearance * np.clip(rw.clearance_margin - (clear - r.radius), 0.0, rw.clearance_margin)
         reward -= rw.step + rw.turn * np.abs(w) / r.w_max
         reward += np.where(reached, rw.goal, 0.0) + np.where(collided, rw.collision, 0.0)
-        self._distance[idx] = dist
+        self._distance[idx] = progress_dist
         return StepResult(self.observe(idx), reward, reached, collided, timed_out)

@@ -8,6 +8,8 @@ better, or after ``stage_steps`` steps at one range whatever the rate (goals tha
 a long detour stay out of a reactive policy's reach, so the rate alone can stall), up
 to ``final_max``. Every ``eval_every`` steps the actor is evaluated on the
 validation floors at ``eval_distance``; the best one is kept as ``policy.pt``.
+With ``[shaping] geodesic = true`` the progress reward follows the shortest way to the
+goal (:mod:`cprm.nav.geodesic`) instead of the straight line.
 
 Everything needed to resume (SB3's checkpoint with its optimizer, the curriculum stage
 and the best score) is written to the output folder after each evaluation.
@@ -110,6 +112,24 @@ class Curriculum:
 
 
 @dataclass
+class Shaping:
+    """How the progress reward measures distance to the goal in training."""
+
+    #: Along the shortest way (a pool of goals with precomputed fields), else straight.
+    geodesic: bool = False
+    goals_per_floor: int = 128
+    #: Fields end this far from their goal (m); beyond it progress is not paid.
+    limit: float = 25.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.geodesic, bool):
+            raise CprmInputError(f"geodesic must be true or false, got {self.geodesic!r}", field="geodesic")
+        if isinstance(self.goals_per_floor, bool) or not isinstance(self.goals_per_floor, int) or self.goals_per_floor < 1:
+            raise CprmInputError(f"goals_per_floor must be an integer >= 1, got {self.goals_per_floor!r}",
+                                 field="goals_per_floor")
+
+
+@dataclass
 class PolicyPreset:
     name: str
     train: FloorSpec
@@ -118,6 +138,7 @@ class PolicyPreset:
     sim: NavConfig = field(default_factory=NavConfig)
     ppo: PPOSettings = field(default_factory=PPOSettings)
     curriculum: Curriculum = field(default_factory=Curriculum)
+    shaping: Shaping = field(default_factory=Shaping)
     eval_every: int = 500_000
     eval_episodes: int = 200
     eval_distance: float = 5.0
@@ -137,6 +158,7 @@ class PolicyPreset:
             d["sim"] = NavConfig(**d.get("sim", {}))
             d["ppo"] = PPOSettings(**d.get("ppo", {}))
             d["curriculum"] = Curriculum(**d.get("curriculum", {}))
+            d["shaping"] = Shaping(**d.get("shaping", {}))
             return cls(**d)
         except TypeError as exc:
             raise CprmInputError(f"{source}: {exc}") from None
@@ -220,7 +242,15 @@ def train_policy(preset: PolicyPreset, out_dir: str | Path, resume: bool = False
     state = _State(out / "state.json", cur)
     # a resumed run draws new episodes, not the first run's again
     env_seed = preset.seed + (state.next_eval if resume else 0)
-    env = NavVecEnv(train_floors, preset.sim, p.n_envs, (cur.goal_min, state.goal_max), seed=env_seed)
+    goal_fields = None
+    if preset.shaping.geodesic:
+        from cprm.nav.geodesic import GoalFields
+
+        echo(f"shortest ways to {preset.shaping.goals_per_floor} goals on each of {train_floors.n_floors} floors ...")
+        goal_fields = GoalFields.random(train_floors, preset.shaping.goals_per_floor, np.random.default_rng(preset.seed),
+                                 preset.shaping.limit)
+    env = NavVecEnv(train_floors, preset.sim, p.n_envs, (cur.goal_min, state.goal_max), seed=env_seed,
+                    goal_fields=goal_fields)
     from cprm.nav.policy import ACTIVATIONS
 
     act = ACTIVATIONS[p.activation]
