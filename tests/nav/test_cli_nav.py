@@ -71,13 +71,18 @@ def test_plan_prm_rl_and_execute(floor, policy_file, tmp_path, capsys):
 
 def test_eval_policy_on_a_floor_file(floor, policy_file, tmp_path, capsys):
     code, text, err = run(["eval-policy", "--policy", policy_file, "--floor", floor, "--distances", "2,4",
-                           "--episodes", 10, "--json", tmp_path / "e.json", "--plot", tmp_path / "e.png"], capsys)
+                           "--episodes", 10, "--by-way", "--json", tmp_path / "e.json", "--plot", tmp_path / "e.png"],
+                          capsys)
     assert code == 0, err
-    assert "| 2 |" in text and "| 4 |" in text
-    rows = json.loads((tmp_path / "e.json").read_text())["results"]
+    assert "| 2 |" in text and "| 4 |" in text and "way ≥ 3×" in text
+    data = json.loads((tmp_path / "e.json").read_text())
+    rows = data["results"]
     assert [r["distance"] for r in rows] == [2.0, 4.0]
     for r in rows:
         assert r["success"] + r["collision"] + r["timeout"] == pytest.approx(1.0)
+    # every episode of a distance falls in one way bin
+    for r in rows:
+        assert sum(w["episodes"] for w in data["by_way"] if w["distance"] == r["distance"]) == r["episodes"]
 
 
 def test_train_policy_is_resumable(tmp_path, capsys):

@@ -12,11 +12,12 @@ from scipy.sparse.csgraph import dijkstra
 from cprm.errors import CprmInputError
 from cprm.nav.config import NavConfig, NoiseConfig
 from cprm.nav.env import NavVecEnv
+from cprm.nav.evaluation import by_way, format_way_table, run_episodes
 from cprm.nav.floors import FloorSet
 from cprm.nav.geodesic import GoalFields, grid_graph
 from cprm.nav.sim import NavSim
 from cprm.nav.training import PolicyPreset, load_policy_preset
-from nav.helpers import grid, room
+from nav.helpers import grid, room, scripted_policy
 
 
 def walled_floor() -> FloorSet:
@@ -152,3 +153,29 @@ def test_geodesic_preset_differs_from_office_ppo_only_in_shaping():
     base, shaped = load_policy_preset("office-ppo").to_dict(), load_policy_preset("office-ppo-geodesic").to_dict()
     assert shaped.pop("shaping")["geodesic"] and not base.pop("shaping")["geodesic"]
     assert {k: v for k, v in shaped.items() if k != "name"} == {k: v for k, v in base.items() if k != "name"}
+
+
+def test_free_cell_names_the_cells_episodes_draw_from():
+    fs = walled_floor()
+    rng = np.random.default_rng(0)
+    xy, cells = fs.sample_starts(rng, np.zeros(300, dtype=np.int64), 300)
+    np.testing.assert_array_equal(fs.free_cell(xy, 0), cells)
+    assert list(fs.free_cell(np.array([[3.05, 1.0], [0.05, 0.05], [-1.0, 1.0]]), 0)) == [-1, -1, -1]  # wall, border, off
+
+
+def test_by_way_splits_a_straight_line_policy_by_its_detours():
+    """A go-to-goal policy reaches every goal whose way is straight and none that needs
+    the way round the wall; by_way shows exactly that split."""
+    fs = walled_floor()
+    policy = scripted_policy()
+    ep = run_episodes(policy, fs, [2.5], episodes=120, seed=3, ways=True)
+    straight = np.linalg.norm(ep.goal - ep.start[:, :2], axis=1)
+    assert ep.way is not None and np.all(ep.way >= straight - 0.01)
+    rows = {(r.low, r.high): r for r in by_way(ep)}
+    assert sum(r.episodes for r in rows.values()) == len(ep.which)
+    near, far = rows[(0.0, 1.1)], rows[(1.5, 2.0)]
+    assert near.episodes >= 20 and near.success >= 0.9
+    assert far.episodes >= 5 and far.success == 0.0
+    assert "way < 1.1×" in format_way_table(by_way(ep))
+    with pytest.raises(CprmInputError, match="ways=True"):
+        by_way(run_episodes(policy, fs, [2.5], episodes=5, seed=3))

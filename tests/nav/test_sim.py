@@ -147,6 +147,31 @@ def test_observation_layout():
     assert obs[centre] * sim.config.lidar.max_range == pytest.approx(2.9, abs=0.06)
 
 
+
+def test_scan_history_is_one_scan_a_step_newest_first():
+    cfg = quiet()
+    cfg.lidar.history = 3
+    sim = NavSim(open_floor(), cfg, 2, 0)
+    rays = cfg.lidar.rays
+    sim.reset(np.arange(2), [[1.0, 1.0, 0.0], [2.0, 2.0, 1.0]], [[4.0, 1.0], [3.0, 3.0]])
+    first = sim.observe()
+    assert first.shape == (2, 3 * rays + 5)
+    np.testing.assert_array_equal(first[:, rays: 2 * rays], first[:, :rays])  # a fresh episode: one scan thrice
+    np.testing.assert_array_equal(first[:, 2 * rays: 3 * rays], first[:, :rays])
+    scans = [first[:, :rays]] * 3  # newest first
+    for _ in range(3):
+        obs = sim.step(np.array([[1.0, 0.3], [1.0, -0.3]])).observation
+        scans.insert(0, obs[:, :rays])
+        np.testing.assert_array_equal(obs[:, rays: 3 * rays], np.concatenate(scans[1:3], axis=1))
+        assert not np.array_equal(scans[0], scans[1])  # it moved, so the scan changed
+    # observing again rescans, and keeps the earlier scans; a new episode starts over
+    np.testing.assert_array_equal(sim.observe()[:, rays:], obs[:, rays:])
+    sim.reset([1], [[1.0, 3.0, 0.0]], [[4.0, 3.0]])
+    again = sim.observe()
+    np.testing.assert_array_equal(again[1, rays: 2 * rays], again[1, :rays])
+    np.testing.assert_array_equal(again[0, rays:3 * rays], obs[0, rays:3 * rays])
+
+
 def run(seed, noise):
     sim = NavSim(open_floor(), NavConfig(noise=noise), 8, seed)
     sim.reset(np.arange(8), np.tile([2.0, 2.0, 0.0], (8, 1)), np.tile([4.0, 2.5], (8, 1)))
@@ -200,6 +225,8 @@ def test_sampled_episodes_are_free_and_reachable():
 
 
 def test_bad_inputs():
+    with pytest.raises(CprmInputError, match="history must be an integer >= 1"):
+        LidarConfig(history=0)
     with pytest.raises(CprmInputError, match="radius"):
         NavSim(open_floor(), quiet(radius=0.2), 1)
     with pytest.raises(CprmInputError, match="batch"):

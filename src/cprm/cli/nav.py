@@ -57,13 +57,17 @@ def parse_distances(text: str) -> list[float]:
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--no-noise", is_flag=True, help="Evaluate without the noise model.")
 @click.option("--by-floor", is_flag=True, help="Also a table per map, and one for the procedural floors together.")
+@click.option("--by-way", is_flag=True,
+              help="Also rates by how much longer than straight the shortest way to the goal is (a Dijkstra per goal).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the results as JSON.")
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None,
               help="Draw success, collision and time against distance.")
 def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ...], distances: str, episodes: int,
-                seed: int, no_noise: bool, by_floor: bool, json_out: str | None, plot_out: str | None) -> None:
+                seed: int, no_noise: bool, by_floor: bool, by_way: bool, json_out: str | None,
+                plot_out: str | None) -> None:
     """Success, collision and time to goal of a navigation policy against goal distance."""
-    from cprm.nav.evaluation import format_table, run_episodes, summarise, to_json
+    from cprm.nav.evaluation import by_way as way_rows
+    from cprm.nav.evaluation import format_table, format_way_table, run_episodes, summarise, to_json
     from cprm.nav.floors import FloorSet
     from cprm.nav.policy import load_policy
     from cprm.nav.training import load_policy_preset
@@ -87,7 +91,7 @@ def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ..
     nav = load_policy(policy)
     config = nav.config.without_noise() if no_noise else nav.config
     floors = FloorSet(worlds, nav.config.robot.radius)
-    episodes_run = run_episodes(nav, floors, dist, episodes, seed, config)
+    episodes_run = run_episodes(nav, floors, dist, episodes, seed, config, ways=by_way)
     results = summarise(episodes_run)
     click.echo(f"policy {policy} on {where}, {'no noise' if no_noise else 'noise on'}, seed {seed}")
     click.echo(format_table(results))
@@ -97,9 +101,14 @@ def eval_policy(policy: str, preset: str, split: str, floor_files: tuple[str, ..
             parts[name] = summarise(episodes_run, np.array(members))
             click.echo(f"\n{name}:")
             click.echo(format_table(parts[name]))
+    ways = way_rows(episodes_run) if by_way else []
+    if ways:
+        click.echo("\nepisodes: success (collisions), by the shortest way's length over the straight distance:")
+        click.echo(format_way_table(ways))
     if json_out:
         write_json(json_out, {"policy": policy, "floors": where, "noise": not no_noise, "seed": seed,
-                              "results": to_json(results), "by_floor": {k: to_json(v) for k, v in parts.items()}})
+                              "results": to_json(results), "by_floor": {k: to_json(v) for k, v in parts.items()},
+                              "by_way": to_json(ways)})
     if plot_out:
         from cprm.nav.plots import plot_evaluation
 

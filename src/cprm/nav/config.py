@@ -49,10 +49,16 @@ class LidarConfig:
     max_range: float = 5.0
     #: Exact grid traversal (Amanatides-Woo) or sphere tracing on the distance field.
     exact: bool = True
+    #: Scans in the observation: the current one and the ``history - 1`` before it, one
+    #: per step, so a reactive policy keeps a wall in mind for a moment after it turns
+    #: out of the field of view.
+    history: int = 1
 
     def __post_init__(self) -> None:
-        if isinstance(self.rays, bool) or not isinstance(self.rays, int) or self.rays < 1:
-            raise CprmInputError(f"rays must be an integer >= 1, got {self.rays!r}", field="rays")
+        for name in ("rays", "history"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise CprmInputError(f"{name} must be an integer >= 1, got {v!r}", field=name)
         _positive(self, "fov_deg", "max_range")
         if self.fov_deg > 360:
             raise CprmInputError(f"fov_deg must be at most 360, got {self.fov_deg}", field="fov_deg")
@@ -144,6 +150,10 @@ class NavConfig:
                                  f"{2 * r.radius:g} m, so it could pass through a thin wall between collision tests",
                                  field="v_max")
 
+    def time_limit_seconds(self, distance: Any) -> Any:
+        """Seconds an episode towards a goal ``distance`` metres away may take."""
+        return self.time_factor * distance / self.robot.v_max + self.time_slack
+
     def without_noise(self) -> NavConfig:
         """This config with every noise term zero."""
         import dataclasses
@@ -152,5 +162,6 @@ class NavConfig:
 
     @property
     def observation_size(self) -> int:
-        """Ranges, then goal (distance, cos, sin of its bearing), then the last (v, w)."""
-        return self.lidar.rays + 5
+        """Ranges (newest scan first), then goal (distance, cos, sin of its bearing), then
+        the last (v, w)."""
+        return self.lidar.rays * self.lidar.history + 5

@@ -7,6 +7,8 @@ around a corner counts: straight-line distance is what the roadmap's edge rule u
 Results are also split by whether the straight segment from start to goal is free for
 the disc ("in sight"): a reactive policy without a map reaches a goal behind a wall
 only when the way around is short, so that split says what the rates are made of.
+:func:`by_way` goes further and splits them by how much longer than the straight line
+the shortest way the disc can drive is (Dijkstra on the floor's grid).
 """
 
 from __future__ import annotations
@@ -54,11 +56,16 @@ class Episodes:
     in_sight: NDArray[np.bool_]
     result: RolloutResult
     dt: float
+    #: Length of the shortest way from start to goal, capped at what the episode's
+    #: time allows at full speed (``ways=True`` in :func:`run_episodes`; else ``None``).
+    way: NDArray[np.float64] | None = None
 
 
 def run_episodes(policy: NavPolicy, floors: FloorSet, distances: list[float], episodes: int = 200,
-                 seed: int = 0, config: NavConfig | None = None, tolerance: float = 0.25) -> Episodes:
-    """Draw ``episodes`` per distance on random floors and roll them all out at once."""
+                 seed: int = 0, config: NavConfig | None = None, tolerance: float = 0.25,
+                 ways: bool = False) -> Episodes:
+    """Draw ``episodes`` per distance on random floors and roll them all out at once;
+    ``ways`` also measures each episode's shortest way (a Dijkstra per goal)."""
     if episodes < 1:
         raise CprmInputError(f"episodes must be >= 1, got {episodes}", field="episodes")
     if not distances or min(distances) <= tolerance:
@@ -78,7 +85,69 @@ def run_episodes(policy: NavPolicy, floors: FloorSet, distances: list[float], ep
     s_all, g_all, f_all = np.concatenate(starts), np.concatenate(goals), np.concatenate(floor_ids)
     sight = floors.segment_free(s_all[:, :2], g_all, f_all)
     res = rollout(policy, floors, f_all, s_all, g_all, rng, cfg)
-    return Episodes(list(distances), np.concatenate(which), f_all, s_all, g_all, sight, res, cfg.robot.dt)
+    way = shortest_ways(floors, f_all, s_all[:, :2], g_all, cfg) if ways else None
+    return Episodes(list(distances), np.concatenate(which), f_all, s_all, g_all, sight, res, cfg.robot.dt, way)
+
+
+def shortest_ways(floors: FloorSet, floor: NDArray[np.int64], start: NDArray[np.float64], goal: NDArray[np.float64],
+                  config: NavConfig) -> NDArray[np.float64]:
+    """Length of the shortest way the disc can drive from each start to its goal (on
+    free cells' grid), capped at the longest drive an episode's time limit allows."""
+    from cprm.nav.geodesic import GoalFields
+
+    cells = floors.free_cell(goal, floor)
+    if (cells < 0).any():
+        raise CprmInputError("a goal lies outside the free cells episodes are drawn from", field="goal")
+    longest = np.linalg.norm(goal - start, axis=1).max(initial=0.0)
+    limit = float(config.robot.v_max * config.time_limit_seconds(longest))
+    return GoalFields(floors, cells, limit).distance(np.arange(len(cells)), start)
+
+
+#: Bounds of the shortest way's length over the straight distance, for :func:`by_way`
+#: (the first starts at 0: grid rounding can put a straight way a hair under 1).
+WAY_BINS = (0.0, 1.1, 1.5, 2.0, 3.0, math.inf)
+
+
+@dataclass
+class WayResult:
+    distance: float
+    #: Shortest way over straight distance, from ``low`` up to ``high``.
+    low: float
+    high: float
+    episodes: int
+    success: float
+    collision: float
+    timeout: float
+
+
+def by_way(ep: Episodes) -> list[WayResult]:
+    """Rates per distance and per how much longer than straight the shortest way is."""
+    if ep.way is None:
+        raise CprmInputError("these episodes were run without ways=True")
+    res = ep.result
+    ratio = ep.way / np.maximum(np.linalg.norm(ep.goal - ep.start[:, :2], axis=1), 1e-9)
+    out = []
+    for k, d in enumerate(ep.distances):
+        for lo, hi in zip(WAY_BINS[:-1], WAY_BINS[1:], strict=True):
+            sel = (ep.which == k) & (ratio >= lo) & (ratio < hi)
+            out.append(WayResult(float(d), lo, hi, int(sel.sum()), _rate(res.reached, sel), _rate(res.collided, sel),
+                                 _rate(res.timed_out, sel)))
+    return out
+
+
+def format_way_table(rows: list[WayResult]) -> str:
+    """A markdown table of :func:`by_way`: one row per distance, a column per way bin."""
+    bins = sorted({(r.low, r.high) for r in rows})
+    head = " | ".join(f"way ≥ {lo:g}×" if not math.isfinite(hi) else f"way < {hi:g}×" if lo == 0 else
+                      f"way {lo:g}–{hi:g}×" for lo, hi in bins)
+    lines = [f"| distance (m) | {head} |", "|---|" + "---|" * len(bins)]
+    for d in sorted({r.distance for r in rows}):
+        cells = []
+        for lo, hi in bins:
+            (r,) = [r for r in rows if r.distance == d and r.low == lo and r.high == hi]
+            cells.append(f"{r.episodes}: {r.success:.0%} ({r.collision:.0%} hit)" if r.episodes else "-")
+        lines.append(f"| {d:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def summarise(ep: Episodes, floors: NDArray[np.intp] | None = None) -> list[DistanceResult]:
@@ -119,6 +188,8 @@ def format_table(results: list[DistanceResult]) -> str:
     return "\n".join(lines)
 
 
-def to_json(results: list[DistanceResult]) -> list[dict[str, float | None]]:
-    """The results as JSON-ready rows (a rate with no episodes behind it is ``null``)."""
-    return [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(r).items()} for r in results]
+def to_json(results: list[DistanceResult] | list[WayResult]) -> list[dict[str, float | None]]:
+    """The results as JSON-ready rows (a rate with no episodes behind it, or an open
+    bound, is ``null``)."""
+    return [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(r).items()}
+            for r in results]

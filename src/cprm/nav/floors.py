@@ -64,7 +64,7 @@ class FloorSet:
         and goals are drawn), and a label of the region (4-connected, through centres
         that clear the robot) each lies in, as flat tables aligned with ``blocked``: one
         for the free cells, one for every cell whose centre clears the robot."""
-        centres, labels, tables, passable = [], [], [], []
+        centres, labels, tables, passable, free_index = [], [], [], [], []
         for f, w in enumerate(self.worlds):
             c = w.cell_centers().reshape(-1, 2)
             clear = self.clearance(c, np.full(len(c), f))
@@ -75,10 +75,12 @@ class FloorSet:
             labels.append(region[keep])
             tables.append(np.where(keep, region, -1))
             passable.append(region)
+            free_index.append(np.where(keep, np.cumsum(keep) - 1 + sum(len(c) for c in centres[:-1]), -1))
         self.free_xy = np.concatenate(centres)
         self.free_region = np.concatenate(labels)
         self.region_table = np.concatenate(tables)
         self.passable_region = np.concatenate(passable)
+        self._free_index = np.concatenate(free_index)
         self._by_region = np.argsort(self.free_region, kind="stable")
         self._sorted_region = self.free_region[self._by_region]
         self.free_count = np.array([len(c) for c in centres], dtype=np.int64)
@@ -159,6 +161,14 @@ class FloorSet:
                     break
                 out[todo] = self._lookup(table, ids[todo], cell[todo] + [dx, dy])
         return out
+
+    def free_cell(self, xy: FloatArray, floor: ArrayLikeInt) -> NDArray[np.int64]:
+        """The index in :attr:`free_xy` of each point's cell (-1 where that is not a free
+        cell): what :meth:`sample_starts` and :meth:`sample_goals` draw from."""
+        p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        ids = self._floor_ids(floor, len(p))
+        cell = np.floor((p - np.column_stack([self.ox[ids], self.oy[ids]])) / self.res[ids, None]).astype(np.int64)
+        return self._lookup(self._free_index, ids, cell)
 
     def _lookup(self, table: NDArray[np.int64], ids: NDArray[np.int64], cell: NDArray[np.int64]) -> NDArray[np.int64]:
         inside = (cell >= 0).all(axis=1) & (cell[:, 0] < self.nx[ids]) & (cell[:, 1] < self.ny[ids])

@@ -75,6 +75,10 @@ class NavSim:
         self.goal_fields: GoalFields | None = None
         self.goal_field = np.full(b, -1, dtype=np.int64)
         self._distance = np.zeros(b)
+        #: The scans in the observation, newest first; a fresh episode's first
+        #: observation fills them all with its one scan.
+        self._scans = np.zeros((b, self.config.lidar.history, self.config.lidar.rays), dtype=np.float32)
+        self._fresh = np.ones(b, dtype=bool)
 
     # -- episodes ---------------------------------------------------------------------
 
@@ -94,6 +98,7 @@ class NavSim:
         self.goal_estimate[idx] = self.goal[idx] + (self.rng.normal(0.0, noise, (idx.size, 2)) if noise else 0.0)
         self.last_action[idx] = 0.0
         self.steps[idx] = 0
+        self._fresh[idx] = True
         self.goal_field[idx] = -1 if goal_field is None else goal_field
         if (self.goal_field[idx] >= 0).any() and self.goal_fields is None:
             raise CprmInputError("goal_field names a geodesic field, but the simulator holds none", field="goal_field")
@@ -127,8 +132,7 @@ class NavSim:
     def time_limit(self, distance: FloatArray) -> NDArray[np.int64]:
         """Steps an episode over ``distance`` metres may take."""
         c = self.config
-        seconds = c.time_factor * np.asarray(distance) / c.robot.v_max + c.time_slack
-        return np.ceil(seconds / c.robot.dt).astype(np.int64)
+        return np.ceil(c.time_limit_seconds(distance) / c.robot.dt).astype(np.int64)
 
     def sample_episodes(self, which: NDArray[np.intp], distance_lo: FloatArray | float, distance_hi: FloatArray | float,
                         floor: NDArray[np.int64] | None = None) -> BoolArray:
@@ -161,9 +165,11 @@ class NavSim:
     # -- sensing ----------------------------------------------------------------------
 
     def observe(self, which: NDArray[np.intp] | None = None) -> NDArray[np.float32]:
-        """Observations ``float32[k, rays + 5]``: noisy ranges over ``max_range``, the
-        goal's distance over ``goal_scale`` and the cosine and sine of its bearing in
-        the (noisy) estimated robot frame, and the last command over its limits."""
+        """Observations ``float32[k, rays * history + 5]``: noisy ranges over
+        ``max_range`` (this step's scan, then the earlier ones), the goal's distance over
+        ``goal_scale`` and the cosine and sine of its bearing in the (noisy) estimated
+        robot frame, and the last command over its limits. Observing again without a
+        step rescans; the earlier scans stay."""
         c = self.config
         idx = np.arange(self.batch) if which is None else np.asarray(which, dtype=np.intp)
         k = idx.size
@@ -178,8 +184,13 @@ class NavSim:
         rel = self.goal_estimate[idx] - estimate[:, :2]
         dist = np.linalg.norm(rel, axis=1)
         bearing = np.arctan2(rel[:, 1], rel[:, 0]) - estimate[:, 2]
+        scan = np.clip(ranges, 0.0, c.lidar.max_range) / c.lidar.max_range
+        fresh = self._fresh[idx]
+        self._scans[idx[fresh]] = scan[fresh, None, :]
+        self._fresh[idx] = False
+        self._scans[idx, 0] = scan
         obs = np.empty((k, c.observation_size), dtype=np.float32)
-        obs[:, : c.lidar.rays] = np.clip(ranges, 0.0, c.lidar.max_range) / c.lidar.max_range
+        obs[:, : c.lidar.rays * c.lidar.history] = self._scans[idx].reshape(k, -1)
         obs[:, -5] = np.minimum(dist / c.goal_scale, 2.0)
         obs[:, -4] = np.cos(bearing)
         obs[:, -3] = np.sin(bearing)
@@ -200,6 +211,8 @@ class NavSim:
         v = np.clip(a[:, 0], 0.0, r.v_max)
         w = np.clip(a[:, 1], -r.w_max, r.w_max)
         self.last_action[idx] = np.column_stack([v, w])
+        if c.lidar.history > 1:  # this step's scan becomes the one before
+            self._scans[idx, 1:] = self._scans[idx, :-1]
         if c.noise.v_std:
             v = np.clip(v + self.rng.normal(0.0, c.noise.v_std, idx.size), 0.0, r.v_max)
         if c.noise.w_std:
