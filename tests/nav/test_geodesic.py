@@ -149,10 +149,16 @@ def test_bad_shaping_inputs():
         PolicyPreset.from_dict({"name": "x", "shaping": {"geodesic": "yes"}}, "preset x")
 
 
-def test_geodesic_preset_differs_from_office_ppo_only_in_shaping():
+def test_geodesic_presets_differ_from_office_ppo_only_where_they_say():
     base, shaped = load_policy_preset("office-ppo").to_dict(), load_policy_preset("office-ppo-geodesic").to_dict()
+    history = load_policy_preset("office-ppo-geodesic-history").to_dict()
     assert shaped.pop("shaping")["geodesic"] and not base.pop("shaping")["geodesic"]
+    assert (shaped["ppo"].pop("total_timesteps"), base["ppo"].pop("total_timesteps")) == (50_000_000, 30_000_000)
     assert {k: v for k, v in shaped.items() if k != "name"} == {k: v for k, v in base.items() if k != "name"}
+    assert history.pop("shaping")["geodesic"] and history["sim"]["lidar"]["history"] == 3
+    history["sim"]["lidar"]["history"] = 1
+    history["ppo"].pop("total_timesteps")
+    assert {k: v for k, v in history.items() if k != "name"} == {k: v for k, v in base.items() if k != "name"}
 
 
 def test_free_cell_names_the_cells_episodes_draw_from():

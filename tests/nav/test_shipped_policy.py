@@ -1,5 +1,6 @@
-"""The shipped navigation policy: it loads without pickle, drives to goals it can see on
-floors it never trained on, and the PRM-RL edges it keeps hold up when tried again."""
+"""The shipped navigation policies: they load without pickle, drive to goals they can
+see on floors never trained on, and the PRM-RL edges they keep hold up when tried
+again; the one trained for the shortest way reaches more goals behind walls."""
 
 from __future__ import annotations
 
@@ -15,16 +16,19 @@ from cprm.policies import shipped_policies
 from cprm.worlds import generate_world
 
 
-@pytest.fixture(scope="module")
-def policy():
-    return load_policy("office-ppo")
+SHIPPED = ["office-ppo", "office-ppo-geodesic"]
+
+
+@pytest.fixture(scope="module", params=SHIPPED)
+def policy(request):
+    return load_policy(request.param)
 
 
 def test_the_policy_ships_with_its_config(policy):
-    assert "office-ppo" in shipped_policies()
+    assert shipped_policies() == SHIPPED
     assert policy.config.lidar.rays == 64 and policy.config.lidar.fov_deg == 220
     assert policy.config.robot.radius == pytest.approx(0.3)
-    assert policy.info["preset"]["name"] == "office-ppo"
+    assert policy.info["preset"]["name"] == policy.name
 
 
 def test_it_reaches_goals_in_sight_on_a_held_out_floor(policy):
@@ -46,3 +50,13 @@ def test_kept_edges_hold_up_on_fresh_trials(policy):
     again = verify_edges(policy, planner.floors, 0, rm.nodes[rm.src], rm.nodes[rm.dst], 20,
                          np.random.default_rng(99), policy.config, stop_early=False)
     assert again.successes.sum() / (20 * rm.n_edges) >= 0.95
+
+
+def test_geodesic_shaping_reaches_more_goals_behind_walls():
+    """On held-out floors, at 5 m, the policy trained for progress along the shortest way
+    reaches goals behind a wall more often than the one trained for straight progress."""
+    floors = FloorSet([generate_world("office", s) for s in (2000, 2001)], 0.3)
+    (straight,) = evaluate_policy(load_policy("office-ppo"), floors, [5.0], episodes=200, seed=7)
+    (shaped,) = evaluate_policy(load_policy("office-ppo-geodesic"), floors, [5.0], episodes=200, seed=7)
+    assert shaped.in_sight == straight.in_sight  # the same episodes
+    assert shaped.behind_success > straight.behind_success + 0.1

@@ -246,9 +246,11 @@ def train_policy(preset: PolicyPreset, out_dir: str | Path, resume: bool = False
     if preset.shaping.geodesic:
         from cprm.nav.geodesic import GoalFields
 
-        echo(f"shortest ways to {preset.shaping.goals_per_floor} goals on each of {train_floors.n_floors} floors ...")
+        started = time.perf_counter()
         goal_fields = GoalFields.random(train_floors, preset.shaping.goals_per_floor, np.random.default_rng(preset.seed),
-                                 preset.shaping.limit)
+                                        preset.shaping.limit)
+        echo(f"shortest ways to {len(goal_fields)} goals on {train_floors.n_floors} floors: "
+             f"{time.perf_counter() - started:.0f} s, {goal_fields.fields.nbytes / 2**30:.2f} GiB")
     env = NavVecEnv(train_floors, preset.sim, p.n_envs, (cur.goal_min, state.goal_max), seed=env_seed,
                     goal_fields=goal_fields)
     from cprm.nav.policy import ACTIVATIONS
