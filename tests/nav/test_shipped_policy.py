@@ -44,7 +44,7 @@ def test_kept_edges_hold_up_on_fresh_trials(policy):
     """An edge kept by 20 of 20 noisy rollouts should almost always succeed again: on the
     real office map, fresh trials of every kept edge succeed at least 95% of the time."""
     world = load_map("tb3_office_raw")
-    planner = PRMRL(world, policy, PRMRLConfig(n=30, seed=0, max_edge_length=4.0)).build()
+    planner = PRMRL(world, policy, PRMRLConfig(n=50, seed=0, max_edge_length=4.0)).build()
     rm = planner.roadmap_
     assert rm is not None and rm.n_edges >= 10
     again = verify_edges(policy, planner.floors, 0, rm.nodes[rm.src], rm.nodes[rm.dst], 20,
