@@ -145,6 +145,8 @@ def test_bad_shaping_inputs():
         NavVecEnv(other, NavConfig(), 2, goal_fields=GoalFields.random(fs, 2, np.random.default_rng(0)))
     with pytest.raises(CprmInputError, match="goals_per_floor"):
         PolicyPreset.from_dict({"name": "x", "shaping": {"goals_per_floor": -1}}, "preset x")
+    with pytest.raises(CprmInputError, match="limit must be"):
+        PolicyPreset.from_dict({"name": "x", "shaping": {"limit": "far"}}, "preset x")
     with pytest.raises(CprmInputError, match="geodesic must be"):
         PolicyPreset.from_dict({"name": "x", "shaping": {"geodesic": "yes"}}, "preset x")
 

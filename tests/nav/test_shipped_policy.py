@@ -15,7 +15,6 @@ from cprm.planners.prm_rl import PRMRL, PRMRLConfig, verify_edges
 from cprm.policies import shipped_policies
 from cprm.worlds import generate_world
 
-
 SHIPPED = ["office-ppo", "office-ppo-geodesic"]
 
 

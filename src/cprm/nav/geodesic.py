@@ -28,6 +28,14 @@ FAR = np.iinfo(np.uint16).max
 _STEPS = ((1, 0, 1.0), (0, 1, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
 
 
+def check_pool(goals_per_floor: int, limit: float) -> None:
+    """One-line errors for a goal pool's size and its fields' reach."""
+    if isinstance(goals_per_floor, bool) or not isinstance(goals_per_floor, int) or goals_per_floor < 1:
+        raise CprmInputError(f"goals_per_floor must be an integer >= 1, got {goals_per_floor!r}", field="goals_per_floor")
+    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not 0 < limit < FAR / 100:
+        raise CprmInputError(f"limit must be in (0, {FAR / 100:g}) m, got {limit!r}", field="limit")
+
+
 def grid_graph(passable: NDArray[np.bool_], resolution: float) -> coo_matrix:
     """The 8-connected graph over ``passable`` cells (flat row-major indices), metres.
 
@@ -56,8 +64,7 @@ class GoalFields:
     over its floor's grid. :meth:`random` draws a pool of them per floor."""
 
     def __init__(self, floors: FloorSet, cells: NDArray[np.intp], limit: float = 25.0):
-        if not 0 < limit < FAR / 100:
-            raise CprmInputError(f"limit must be in (0, {FAR / 100:g}) m, got {limit}", field="limit")
+        check_pool(1, limit)
         cells = np.asarray(cells, dtype=np.intp).ravel()
         if cells.size == 0 or cells.min() < 0 or cells.max() >= len(floors.free_xy):
             raise CprmInputError(f"goal cells must index the {len(floors.free_xy)} free cells", field="cells")
@@ -85,9 +92,7 @@ class GoalFields:
     @classmethod
     def random(cls, floors: FloorSet, goals_per_floor: int, rng: np.random.Generator, limit: float = 25.0) -> GoalFields:
         """``goals_per_floor`` distinct free cells of each floor (all of a smaller one's)."""
-        if isinstance(goals_per_floor, bool) or not isinstance(goals_per_floor, int) or goals_per_floor < 1:
-            raise CprmInputError(f"goals_per_floor must be an integer >= 1, got {goals_per_floor!r}",
-                                 field="goals_per_floor")
+        check_pool(goals_per_floor, limit)
         cells = [floors.free_start[f] + rng.choice(floors.free_count[f], min(goals_per_floor, floors.free_count[f]),
                                                    replace=False) for f in range(floors.n_floors)]
         return cls(floors, np.concatenate(cells), limit)

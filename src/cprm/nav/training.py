@@ -122,11 +122,11 @@ class Shaping:
     limit: float = 25.0
 
     def __post_init__(self) -> None:
+        from cprm.nav.geodesic import check_pool
+
         if not isinstance(self.geodesic, bool):
             raise CprmInputError(f"geodesic must be true or false, got {self.geodesic!r}", field="geodesic")
-        if isinstance(self.goals_per_floor, bool) or not isinstance(self.goals_per_floor, int) or self.goals_per_floor < 1:
-            raise CprmInputError(f"goals_per_floor must be an integer >= 1, got {self.goals_per_floor!r}",
-                                 field="goals_per_floor")
+        check_pool(self.goals_per_floor, self.limit)
 
 
 @dataclass
