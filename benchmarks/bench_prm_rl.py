@@ -10,7 +10,7 @@ keeps as many edges). The roadmap's strongly
 connected components say how far its directed edges join it up: a query whose start
 and goal link into different ones fails.
 
-Run: .venv/bin/python benchmarks/bench_prm_rl.py [--policy office-ppo] [--n 300]
+Run: .venv/bin/python benchmarks/bench_prm_rl.py [--policy office-ppo] [--n 300] [--office-seed 2000] [--no-map]
 """
 
 from __future__ import annotations
@@ -45,11 +45,13 @@ def main() -> None:
     parser.add_argument("--policy", default="office-ppo")
     parser.add_argument("--n", type=int, default=300)
     parser.add_argument("--office-seed", type=int, default=2000, help="A test floor of the office-ppo preset.")
+    parser.add_argument("--no-map", action="store_true", help="Only the office floor, not tb3_office_raw as well.")
     args = parser.parse_args()
     policy = load_policy(args.policy)
     torch.set_num_threads(1)
-    floors = {f"office seed {args.office_seed}": generate_world("office", args.office_seed, {"size_max": 30.0}),
-              "tb3_office_raw": load_map("tb3_office_raw")}
+    floors = {f"office seed {args.office_seed}": generate_world("office", args.office_seed, {"size_max": 30.0})}
+    if not args.no_map:
+        floors["tb3_office_raw"] = load_map("tb3_office_raw")
     print(f"PRM-RL with policy {args.policy}, n = {args.n}, edges up to 5 m, 20 noisy trials each, one core")
     print("| floor | size (m) | nodes | candidates | edges kept | strong components (largest) | rollouts | "
           "robot-steps | build (s) | robot-steps/s | query | executed 20x |")
