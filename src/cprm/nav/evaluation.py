@@ -141,12 +141,11 @@ def format_way_table(rows: list[WayResult]) -> str:
     head = " | ".join(f"way ≥ {lo:g}×" if not math.isfinite(hi) else f"way < {hi:g}×" if lo == 0 else
                       f"way {lo:g}–{hi:g}×" for lo, hi in bins)
     lines = [f"| distance (m) | {head} |", "|---|" + "---|" * len(bins)]
+    by_key = {(r.distance, r.low, r.high): r for r in rows}
     for d in sorted({r.distance for r in rows}):
-        cells = []
-        for lo, hi in bins:
-            (r,) = [r for r in rows if r.distance == d and r.low == lo and r.high == hi]
-            cells.append(f"{r.episodes}: {r.success:.0%} ({r.collision:.0%} hit)" if r.episodes else "-")
-        lines.append(f"| {d:g} | " + " | ".join(cells) + " |")
+        cells = [by_key[d, lo, hi] for lo, hi in bins]
+        lines.append(f"| {d:g} | " + " | ".join(f"{r.episodes}: {r.success:.0%} ({r.collision:.0%} hit)"
+                                                if r.episodes else "-" for r in cells) + " |")
     return "\n".join(lines)
 
 

@@ -64,7 +64,7 @@ class FloorSet:
         and goals are drawn), and a label of the region (4-connected, through centres
         that clear the robot) each lies in, as flat tables aligned with ``blocked``: one
         for the free cells, one for every cell whose centre clears the robot."""
-        centres, labels, tables, passable, free_index = [], [], [], [], []
+        centres, labels, tables, passable, flat = [], [], [], [], []
         for f, w in enumerate(self.worlds):
             c = w.cell_centers().reshape(-1, 2)
             clear = self.clearance(c, np.full(len(c), f))
@@ -75,16 +75,19 @@ class FloorSet:
             labels.append(region[keep])
             tables.append(np.where(keep, region, -1))
             passable.append(region)
-            free_index.append(np.where(keep, np.cumsum(keep) - 1 + sum(len(c) for c in centres[:-1]), -1))
+            flat.append(np.flatnonzero(keep))
         self.free_xy = np.concatenate(centres)
         self.free_region = np.concatenate(labels)
         self.region_table = np.concatenate(tables)
         self.passable_region = np.concatenate(passable)
-        self._free_index = np.concatenate(free_index)
+        #: Each free cell's flat index in its own floor's grid.
+        self.free_flat = np.concatenate(flat)
         self._by_region = np.argsort(self.free_region, kind="stable")
         self._sorted_region = self.free_region[self._by_region]
         self.free_count = np.array([len(c) for c in centres], dtype=np.int64)
         self.free_start = np.concatenate([[0], np.cumsum(self.free_count)[:-1]]).astype(np.int64)
+        self._free_index = np.full(len(self.blocked), -1, dtype=np.int64)  # flat cell -> free cell
+        self._free_index[np.repeat(self.offset, self.free_count) + self.free_flat] = np.arange(len(self.free_flat))
         empty = [self.worlds[f] for f in np.flatnonzero(self.free_count == 0)]
         if empty:
             raise CprmInputError(f"floor {empty[0]!r} has no place where a robot of radius {self.robot_radius} fits")
@@ -149,9 +152,7 @@ class FloorSet:
         its own cell's region, or, when that centre is too near a wall, the region of the
         first of its eight neighbours that has one.
         """
-        p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        ids = self._floor_ids(floor, len(p))
-        cell = np.floor((p - np.column_stack([self.ox[ids], self.oy[ids]])) / self.res[ids, None]).astype(np.int64)
+        ids, cell = self._cells(xy, floor)
         table = self.region_table if margin else self.passable_region
         out = self._lookup(table, ids, cell)
         if not margin:
@@ -159,16 +160,19 @@ class FloorSet:
                 todo = out < 0
                 if not todo.any():
                     break
-                out[todo] = self._lookup(table, ids[todo], cell[todo] + [dx, dy])
+                out[todo] = self._lookup(table, ids[todo], cell[todo] + np.array([dx, dy], dtype=np.int64))
         return out
 
     def free_cell(self, xy: FloatArray, floor: ArrayLikeInt) -> NDArray[np.int64]:
         """The index in :attr:`free_xy` of each point's cell (-1 where that is not a free
         cell): what :meth:`sample_starts` and :meth:`sample_goals` draw from."""
+        return self._lookup(self._free_index, *self._cells(xy, floor))
+
+    def _cells(self, xy: FloatArray, floor: ArrayLikeInt) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Each point's floor index and (i, j) grid cell on it (possibly off the grid)."""
         p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         ids = self._floor_ids(floor, len(p))
-        cell = np.floor((p - np.column_stack([self.ox[ids], self.oy[ids]])) / self.res[ids, None]).astype(np.int64)
-        return self._lookup(self._free_index, ids, cell)
+        return ids, np.floor((p - np.column_stack([self.ox[ids], self.oy[ids]])) / self.res[ids, None]).astype(np.int64)
 
     def _lookup(self, table: NDArray[np.int64], ids: NDArray[np.int64], cell: NDArray[np.int64]) -> NDArray[np.int64]:
         inside = (cell >= 0).all(axis=1) & (cell[:, 0] < self.nx[ids]) & (cell[:, 1] < self.ny[ids])

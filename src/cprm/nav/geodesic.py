@@ -82,11 +82,10 @@ class GoalFields:
             passable = floors.passable_region[lo: lo + nx * ny].reshape(nx, ny) >= 0
             graph = grid_graph(passable, float(floors.res[f])).tocsr()
             mine = np.flatnonzero(self.floor == f)
-            ij = np.floor((floors.free_xy[cells[mine]] - [floors.ox[f], floors.oy[f]]) / floors.res[f]).astype(np.int64)
-            for chunk in np.array_split(np.arange(mine.size), max(1, mine.size // 32)):
-                dist = dijkstra(graph, indices=ij[chunk, 0] * ny + ij[chunk, 1], limit=self.limit)
+            for chunk in np.array_split(mine, max(1, mine.size // 32)):
+                dist = dijkstra(graph, indices=floors.free_flat[cells[chunk]], limit=self.limit)
                 cm = np.where(np.isfinite(dist), np.round(dist * 100.0), FAR).astype(np.uint16)
-                for k, row in zip(mine[chunk], cm, strict=True):
+                for k, row in zip(chunk, cm, strict=True):
                     self.fields[self.field_start[k]: self.field_start[k] + nx * ny] = row
 
     @classmethod

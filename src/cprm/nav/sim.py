@@ -102,8 +102,9 @@ class NavSim:
         self.goal_field[idx] = -1 if goal_field is None else goal_field
         if (self.goal_field[idx] >= 0).any() and self.goal_fields is None:
             raise CprmInputError("goal_field names a geodesic field, but the simulator holds none", field="goal_field")
-        self.step_limit[idx] = self.time_limit(np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1))
-        self._distance[idx] = self._progress_distance(idx, self.pose[idx, :2])
+        straight = np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1)
+        self.step_limit[idx] = self.time_limit(straight)
+        self._distance[idx] = self._progress_distance(idx, self.pose[idx, :2], straight)
 
     def retarget(self, which: NDArray[np.intp], goal: FloatArray) -> None:
         """Give robots ``which`` a new goal without stopping them (the next waypoint of
@@ -119,10 +120,10 @@ class NavSim:
         self._distance[idx] = np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1)
         self.step_limit[idx] = self.time_limit(self._distance[idx])
 
-    def _progress_distance(self, idx: NDArray[np.intp], xy: FloatArray) -> FloatArray:
+    def _progress_distance(self, idx: NDArray[np.intp], xy: FloatArray, straight: FloatArray) -> FloatArray:
         """How far robots ``idx`` at ``xy`` are from their goals, for the progress reward:
-        along the shortest way where the goal has a geodesic field, straight otherwise."""
-        d = np.linalg.norm(self.goal[idx] - xy, axis=1)
+        along the shortest way where the goal has a geodesic field, else ``straight``."""
+        d = np.array(straight, dtype=np.float64)
         field = self.goal_field[idx]
         geo = np.flatnonzero(field >= 0)
         if geo.size and self.goal_fields is not None:
@@ -232,7 +233,7 @@ class NavSim:
         timed_out = (self.steps[idx] >= self.step_limit[idx]) & ~reached & ~collided
 
         rw = c.reward
-        progress_dist = self._progress_distance(idx, pose[:, :2])
+        progress_dist = self._progress_distance(idx, pose[:, :2], dist)
         reward = rw.progress * (self._distance[idx] - progress_dist)
         reward -= rw.clearance * np.clip(rw.clearance_margin - (clear - r.radius), 0.0, rw.clearance_margin)
         reward -= rw.step + rw.turn * np.abs(w) / r.w_max
