@@ -187,3 +187,18 @@ def test_by_way_splits_a_straight_line_policy_by_its_detours():
     assert "way < 1.1×" in format_way_table(by_way(ep))
     with pytest.raises(CprmInputError, match="ways=True"):
         by_way(run_episodes(policy, fs, [2.5], episodes=5, seed=3))
+
+
+def test_recorded_episodes_trace_each_run_from_start_to_its_end():
+    fs = walled_floor()
+    ep = run_episodes(scripted_policy(), fs, [2.5], episodes=40, seed=3, record=True)
+    plain = run_episodes(scripted_policy(), fs, [2.5], episodes=40, seed=3)
+    res = ep.result
+    assert res.traces is not None and len(res.traces) == len(ep.which)
+    np.testing.assert_array_equal(res.reached, plain.result.reached)  # recording changes no outcome
+    for trace, start, goal, steps, reached in zip(res.traces, ep.start, ep.goal, res.steps, res.reached, strict=True):
+        assert len(trace) == steps + 1
+        np.testing.assert_allclose(trace[0], start)
+        if reached:
+            assert np.linalg.norm(trace[-1, :2] - goal) <= 0.3
+    assert plain.result.traces is None

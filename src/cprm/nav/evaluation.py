@@ -63,9 +63,10 @@ class Episodes:
 
 def run_episodes(policy: NavPolicy, floors: FloorSet, distances: list[float], episodes: int = 200,
                  seed: int = 0, config: NavConfig | None = None, tolerance: float = 0.25,
-                 ways: bool = False) -> Episodes:
+                 ways: bool = False, record: bool = False) -> Episodes:
     """Draw ``episodes`` per distance on random floors and roll them all out at once;
-    ``ways`` also measures each episode's shortest way (a Dijkstra per goal)."""
+    ``ways`` also measures each episode's shortest way (a Dijkstra per goal), and
+    ``record`` keeps every robot's trace (``result.traces``)."""
     if episodes < 1:
         raise CprmInputError(f"episodes must be >= 1, got {episodes}", field="episodes")
     if not distances or min(distances) <= tolerance:
@@ -84,7 +85,7 @@ def run_episodes(policy: NavPolicy, floors: FloorSet, distances: list[float], ep
         which.append(np.full(found.sum(), k))
     s_all, g_all, f_all = np.concatenate(starts), np.concatenate(goals), np.concatenate(floor_ids)
     sight = floors.segment_free(s_all[:, :2], g_all, f_all)
-    res = rollout(policy, floors, f_all, s_all, g_all, rng, cfg)
+    res = rollout(policy, floors, f_all, s_all, g_all, rng, cfg, record=record)
     way = shortest_ways(floors, f_all, s_all[:, :2], g_all, cfg) if ways else None
     return Episodes(list(distances), np.concatenate(which), f_all, s_all, g_all, sight, res, cfg.robot.dt, way)
 

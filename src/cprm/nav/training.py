@@ -42,15 +42,35 @@ class FloorSpec:
     #: Overrides of the office family's parameters.
     office_params: dict[str, Any] = field(default_factory=dict)
     maps: list[str] = field(default_factory=list)
+    #: Posts (:mod:`cprm.nav.posts`): each floor draws a density between 0 and ``posts``
+    #: per m² of its part ``post_clearance`` (m) from any obstacle, and gets square posts
+    #: of side ``post_size`` (m) there. The draws are seeded by ``posts_seed`` and the
+    #: floor's place in the list; 0 posts (the default) leaves the floors as they are.
+    posts: float = 0.0
+    post_size: float = 0.1
+    post_clearance: float = 0.9
+    posts_seed: int = 0
+
+    def __post_init__(self) -> None:
+        from cprm.nav.posts import check_post_settings
+
+        check_post_settings(self.posts, self.post_size, self.post_clearance)
+        if isinstance(self.posts_seed, bool) or not isinstance(self.posts_seed, int) or self.posts_seed < 0:
+            raise CprmInputError(f"posts_seed must be an integer >= 0, got {self.posts_seed!r}", field="posts_seed")
 
     def worlds(self) -> list[GridWorld]:
         from cprm.maps import load_map
+        from cprm.nav.posts import scatter_posts
         from cprm.worlds.families import generate_world
 
         out: list[GridWorld] = [generate_world("office", s, self.office_params) for s in self.office_seeds]  # type: ignore[misc]
         out += [load_map(m) for m in self.maps]
         if not out:
             raise CprmInputError("a floor list names no office seeds and no maps", field="floors")
+        if self.posts:
+            rngs = [np.random.default_rng([self.posts_seed, k]) for k in range(len(out))]
+            out = [scatter_posts(w, r.uniform(0.0, self.posts), self.post_size, self.post_clearance, r)
+                   for w, r in zip(out, rngs, strict=True)]
         return out
 
     def floors(self, robot_radius: float) -> FloorSet:
