@@ -161,6 +161,11 @@ def test_geodesic_presets_differ_from_office_ppo_only_where_they_say():
     history["sim"]["lidar"]["history"] = 1
     history["ppo"].pop("total_timesteps")
     assert {k: v for k, v in history.items() if k != "name"} == {k: v for k, v in base.items() if k != "name"}
+    near = load_policy_preset("office-ppo-geodesic-near").to_dict()
+    assert near.pop("shaping")["geodesic"] and near["sim"]["goal_scale"] == 2.5
+    near["sim"]["goal_scale"] = base["sim"]["goal_scale"]
+    near["ppo"].pop("total_timesteps")
+    assert {k: v for k, v in near.items() if k != "name"} == {k: v for k, v in base.items() if k != "name"}
 
 
 def test_free_cell_names_the_cells_episodes_draw_from():

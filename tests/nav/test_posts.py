@@ -90,10 +90,11 @@ def test_posts_need_a_floor_plan():
         scatter_posts(volume, 1.0, 0.1, 0.1, np.random.default_rng(0))
 
 
-def test_posts_preset_differs_from_office_ppo_geodesic_only_in_its_posts():
-    shaped, posts = load_policy_preset("office-ppo-geodesic").to_dict(), load_policy_preset("office-ppo-posts").to_dict()
+def test_posts_preset_differs_from_office_ppo_geodesic_near_only_in_its_posts():
+    shaped = load_policy_preset("office-ppo-geodesic-near").to_dict()
+    posts = load_policy_preset("office-ppo-posts-near").to_dict()
     for split, seed in (("train", 1), ("validation", 2)):
-        assert (posts[split].pop("posts"), posts[split].pop("posts_seed")) == (0.6, seed)
+        assert (posts[split].pop("posts"), posts[split].pop("posts_seed")) == (0.2, seed)
         shaped[split].pop("posts"), shaped[split].pop("posts_seed")
     assert posts["test"]["posts"] == 0.0  # the held-out floors stay as they are
     assert {k: v for k, v in posts.items() if k != "name"} == {k: v for k, v in shaped.items() if k != "name"}

@@ -1,6 +1,7 @@
 """The shipped navigation policies: they load without pickle, drive to goals they can
 see on floors never trained on, and the PRM-RL edges they keep hold up when tried
-again; the one trained for the shortest way reaches more goals behind walls."""
+again; the one trained for the shortest way reaches more goals behind walls, and the
+one that sees the goal's distance on a finer scale stops circling near goals."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from cprm.planners.prm_rl import PRMRL, PRMRLConfig, verify_edges
 from cprm.policies import shipped_policies
 from cprm.worlds import generate_world
 
-SHIPPED = ["office-ppo", "office-ppo-geodesic"]
+SHIPPED = ["office-ppo", "office-ppo-geodesic", "office-ppo-geodesic-near"]
 
 
 @pytest.fixture(scope="module", params=SHIPPED)
@@ -59,3 +60,15 @@ def test_geodesic_shaping_reaches_more_goals_behind_walls():
     (shaped,) = evaluate_policy(load_policy("office-ppo-geodesic"), floors, [5.0], episodes=200, seed=7)
     assert shaped.in_sight == straight.in_sight  # the same episodes
     assert shaped.behind_success > straight.behind_success + 0.1
+
+
+def test_a_finer_goal_distance_stops_the_circling_near_goals():
+    """Goals 1 m away in the open: the policy that observes the goal's distance over
+    2.5 m reaches them more often than the same training observing it over 10 m, which
+    circles some of them until its time runs out."""
+    floors = FloorSet([generate_world("office", s) for s in (2000, 2001)], 0.3)
+    (coarse,) = evaluate_policy(load_policy("office-ppo-geodesic"), floors, [1.0], episodes=200, seed=7)
+    (fine,) = evaluate_policy(load_policy("office-ppo-geodesic-near"), floors, [1.0], episodes=200, seed=7)
+    assert fine.in_sight == coarse.in_sight  # the same episodes
+    assert fine.timeout < coarse.timeout - 0.05
+    assert fine.success > coarse.success + 0.05

@@ -33,9 +33,6 @@ def train_policy(preset: str, out_dir: str, resume: bool, timesteps: int | None,
     click.echo(f"wrote {path}")
 
 
-
-
-
 def parse_distances(text: str) -> list[float]:
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
