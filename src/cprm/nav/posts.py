@@ -7,7 +7,9 @@ and noise the mapper kept. :func:`speckle_density` counts them, and
 policies' collisions there hit. The procedural floors and the simulated training maps
 hold no speckles, so a policy trained on them meets a lone short return only at test
 time. Scattering posts over the training floors, at a density each floor draws for
-itself, is our domain randomisation for that; the test floors stay as they are.
+itself, is our domain randomisation for that; the test floors stay as they are. As
+tried so far (preset ``office-ppo-posts-near``) it slowed learning and did not make
+the policy hit speckles less: the README's "Posts" has the numbers.
 
 Posts go only where the floor is at least ``clearance`` from any obstacle, so a
 single post never closes a door or a corridor the disc could pass.
@@ -65,7 +67,7 @@ def obstacle_sizes(world: GridWorld) -> tuple[NDArray[np.int64], NDArray[np.int6
 
 def speckle_density(world: GridWorld, max_cells: int = 4) -> float:
     """Blocked components of at most ``max_cells`` cells per unit area of free floor:
-    how speckled a map is, the measure the posts' density is chosen against."""
+    how speckled a map is."""
     _, sizes = obstacle_sizes(world)
     free_area = float((~world.blocked).sum()) * world.resolution ** 2
     return float((sizes <= max_cells).sum()) / free_area if free_area else 0.0
