@@ -46,9 +46,8 @@ def main() -> None:
     print("|---|---:|---:|---:|")
     for name in MAPS:
         w = load_map(name)
-        _, sizes = obstacle_sizes(w)
         free = float((~w.blocked).sum()) * w.resolution ** 2
-        print(f"| {name} | {free:.0f} | {speckle_density(w):.2f} | {((sizes > 4) & (sizes <= 20)).sum() / free:.2f} |")
+        print(f"| {name} | {free:.0f} | {speckle_density(w):.2f} | {speckle_density(w, 20, min_cells=5):.2f} |")
     spec = load_policy_preset("office-ppo").test
     dists = [float(d) for d in args.distances.split(",")]
     print("\ncollisions on the test maps, by the size of the obstacle hit (cells):")

@@ -113,3 +113,4 @@ def test_speckle_density_counts_small_components_per_free_area():
     free_area = float((~world.blocked).sum()) * 0.01
     assert speckle_density(world) == pytest.approx(3 / free_area)
     assert speckle_density(world, max_cells=6) == pytest.approx(4 / free_area)
+    assert speckle_density(world, max_cells=20, min_cells=5) == pytest.approx(1 / free_area)

@@ -13,7 +13,9 @@ from typing import Any
 from cprm.errors import CprmInputError
 
 
-def _positive(obj: Any, *names: str, zero_ok: bool = False) -> None:
+def check_positive(obj: Any, *names: str, zero_ok: bool = False) -> None:
+    """One line naming the first of ``obj``'s fields ``names`` that is not a finite
+    positive (or, ``zero_ok``, non-negative) number."""
     for name in names:
         v = getattr(obj, name)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (v == 0 and not zero_ok):
@@ -36,7 +38,7 @@ class RobotConfig:
     goal_tolerance: float = 0.3
 
     def __post_init__(self) -> None:
-        _positive(self, "radius", "dt", "v_max", "w_max", "goal_tolerance")
+        check_positive(self, "radius", "dt", "v_max", "w_max", "goal_tolerance")
 
 
 @dataclass
@@ -59,7 +61,7 @@ class LidarConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise CprmInputError(f"{name} must be an integer >= 1, got {v!r}", field=name)
-        _positive(self, "fov_deg", "max_range")
+        check_positive(self, "fov_deg", "max_range")
         if self.fov_deg > 360:
             raise CprmInputError(f"fov_deg must be at most 360, got {self.fov_deg}", field="fov_deg")
 
@@ -90,7 +92,7 @@ class NoiseConfig:
     goal_std: float = 0.05
 
     def __post_init__(self) -> None:
-        _positive(self, *(f.name for f in fields(self)), zero_ok=True)
+        check_positive(self, *(f.name for f in fields(self)), zero_ok=True)
 
     @classmethod
     def none(cls) -> NoiseConfig:
@@ -115,7 +117,7 @@ class RewardConfig:
     turn: float = 0.01
 
     def __post_init__(self) -> None:
-        _positive(self, "clearance", "clearance_margin", "step", "turn", "progress", zero_ok=True)
+        check_positive(self, "clearance", "clearance_margin", "step", "turn", "progress", zero_ok=True)
 
 
 @dataclass
@@ -143,7 +145,7 @@ class NavConfig:
                     raise CprmInputError(f"{name}: {exc}", field=name) from None
             if not isinstance(getattr(self, name), cls):
                 raise CprmInputError(f"{name} must be a {cls.__name__} or a table of its fields", field=name)
-        _positive(self, "goal_scale", "time_factor", "time_slack")
+        check_positive(self, "goal_scale", "time_factor", "time_slack")
         r = self.robot
         if r.v_max * r.dt >= 2 * r.radius:
             raise CprmInputError(f"a step moves up to v_max * dt = {r.v_max * r.dt:g} m, not under the robot's diameter "

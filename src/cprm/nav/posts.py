@@ -17,8 +17,6 @@ single post never closes a door or a corridor the disc could pass.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
@@ -27,19 +25,12 @@ from cprm.errors import CprmInputError
 from cprm.worlds.grid import GridWorld
 
 
-def check_post_settings(density: float, size: float, clearance: float) -> None:
-    """One line naming the setting that is not a non-negative number."""
-    for name, value in (("posts", density), ("post_size", size), ("post_clearance", clearance)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-            raise CprmInputError(f"{name} must be a non-negative number, got {value!r}", field=name)
-
-
 def scatter_posts(world: GridWorld, density: float, size: float, clearance: float,
                   rng: np.random.Generator) -> GridWorld:
     """A copy of ``world`` with square posts of side ``size`` (world units, at least
     one cell) on cells at least ``clearance`` from any blocked cell: a Poisson number
-    of them, ``density`` per unit area of that part of the floor on average."""
-    check_post_settings(density, size, clearance)
+    of them, ``density`` per unit area of that part of the floor on average. The three
+    settings are non-negative numbers, as :class:`~cprm.nav.training.FloorSpec` checks."""
     if world.dim != 2:
         raise CprmInputError(f"posts go on 2D floor plans, got a {world.dim}D grid", field="posts")
     room = np.flatnonzero((world.distance_field >= clearance).ravel())
@@ -65,9 +56,9 @@ def obstacle_sizes(world: GridWorld) -> tuple[NDArray[np.int64], NDArray[np.int6
     return labels.astype(np.int64), np.bincount(labels.ravel(), minlength=n + 1)[1:].astype(np.int64)
 
 
-def speckle_density(world: GridWorld, max_cells: int = 4) -> float:
-    """Blocked components of at most ``max_cells`` cells per unit area of free floor:
-    how speckled a map is."""
+def speckle_density(world: GridWorld, max_cells: int = 4, min_cells: int = 1) -> float:
+    """Blocked components of ``min_cells`` to ``max_cells`` cells per unit area of free
+    floor: how speckled a map is."""
     _, sizes = obstacle_sizes(world)
     free_area = float((~world.blocked).sum()) * world.resolution ** 2
-    return float((sizes <= max_cells).sum()) / free_area if free_area else 0.0
+    return float(((sizes >= min_cells) & (sizes <= max_cells)).sum()) / free_area if free_area else 0.0

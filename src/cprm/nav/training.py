@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from cprm.errors import CprmInputError
-from cprm.nav.config import NavConfig
+from cprm.nav.config import NavConfig, check_positive
 from cprm.nav.floors import FloorSet
 from cprm.worlds.grid import GridWorld
 
@@ -52,9 +52,7 @@ class FloorSpec:
     posts_seed: int = 0
 
     def __post_init__(self) -> None:
-        from cprm.nav.posts import check_post_settings
-
-        check_post_settings(self.posts, self.post_size, self.post_clearance)
+        check_positive(self, "posts", "post_size", "post_clearance", zero_ok=True)
         if isinstance(self.posts_seed, bool) or not isinstance(self.posts_seed, int) or self.posts_seed < 0:
             raise CprmInputError(f"posts_seed must be an integer >= 0, got {self.posts_seed!r}", field="posts_seed")
 
