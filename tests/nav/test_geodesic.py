@@ -168,6 +168,20 @@ def test_geodesic_presets_differ_from_office_ppo_only_where_they_say():
     assert {k: v for k, v in near.items() if k != "name"} == {k: v for k, v in base.items() if k != "name"}
 
 
+def test_trail_and_range_presets_differ_from_near_only_where_they_say():
+    near = load_policy_preset("office-ppo-geodesic-near").to_dict()
+    trail = load_policy_preset("office-ppo-trail").to_dict()
+    far = load_policy_preset("office-ppo-range10").to_dict()
+    assert trail["sim"]["trail_seconds"] == [2.0, 4.0, 8.0, 16.0] and near["sim"]["trail_seconds"] == []
+    assert far["sim"]["lidar"]["max_range"] == 10.0 and near["sim"]["lidar"]["max_range"] == 5.0
+    trail["sim"]["trail_seconds"] = []
+    far["sim"]["lidar"]["max_range"] = 5.0
+    for d in (near, trail, far):
+        d.pop("name")
+        d["ppo"].pop("total_timesteps")
+    assert trail == near and far == near
+
+
 def test_free_cell_names_the_cells_episodes_draw_from():
     fs = walled_floor()
     rng = np.random.default_rng(0)

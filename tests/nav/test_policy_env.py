@@ -15,9 +15,9 @@ from cprm.nav.policy import NavPolicy, build_actor, load_policy
 from nav.helpers import grid, room
 
 
-def small_policy(seed=0):
+def small_policy(seed=0, **config):
     torch.manual_seed(seed)
-    cfg = NavConfig()
+    cfg = NavConfig(**config)
     return NavPolicy(build_actor(cfg.observation_size, [16, 16], "tanh"), cfg, [16, 16], "tanh")
 
 
@@ -34,6 +34,20 @@ def test_policy_round_trip(tmp_path):
     np.testing.assert_allclose(load_policy(tmp_path / "h.pt").act(obs), pol.act(obs), atol=5e-3)
     # one call for any batch, chunked or not
     np.testing.assert_allclose(pol.act(obs, chunk=7), pol.act(obs), atol=1e-6)
+
+
+def test_a_policy_with_a_trail_keeps_it(tmp_path):
+    pol = small_policy(trail_seconds=[2.0, 8.0])
+    back = load_policy(pol.save(tmp_path / "t.pt"))
+    assert back.config.trail_seconds == [2.0, 8.0] and back.config.observation_size == 64 + 4 + 5
+    # a policy saved before trails existed has none
+    data = torch.load(tmp_path / "t.pt", weights_only=True)
+    old = small_policy().checkpoint()
+    assert "trail_seconds" in old["config"]
+    old["config"] = old["config"].replace(', "trail_seconds": []', "")
+    assert "trail_seconds" not in old["config"] and data["config"] != old["config"]
+    torch.save(old, tmp_path / "old.pt")
+    assert load_policy(tmp_path / "old.pt").config.trail_seconds == []
 
 
 def test_policy_loads_without_pickle(tmp_path):

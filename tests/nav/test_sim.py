@@ -172,6 +172,36 @@ def test_scan_history_is_one_scan_a_step_newest_first():
     np.testing.assert_array_equal(again[0, rays:3 * rays], obs[0, rays:3 * rays])
 
 
+def test_trail_says_where_the_robot_was_in_its_own_frame():
+    cfg = quiet()
+    cfg.trail_seconds = [0.4, 1.0]  # 2 and 5 steps
+    sim = NavSim(open_floor(), cfg, 2, 0)
+    rays = cfg.lidar.rays
+    trail = slice(rays, rays + 4)
+    assert cfg.observation_size == rays + 4 + 5
+    sim.reset(np.arange(2), [[1.0, 1.0, 0.0], [2.0, 2.0, 0.0]], [[5.0, 1.0], [5.0, 3.0]])
+    np.testing.assert_array_equal(sim.observe()[:, trail], 0.0)  # a fresh episode has stood still
+    for _ in range(3):
+        obs = sim.step(np.array([[0.5, 0.0], [0.5, 0.0]])).observation
+    # 0.1 m a step due east: 2 steps ago 0.2 m behind, over the 0.4 m it could drive;
+    # 5 steps ago it stood at its start, 0.3 m behind, over 1 m
+    np.testing.assert_allclose(obs[:, trail], [[-0.5, 0.0, -0.3, 0.0]] * 2, atol=1e-6)
+    for _ in range(2):
+        obs = sim.step(np.array([[0.5, 0.0], [0.0, 1.0]])).observation  # the second turns on the spot
+    heading = sim.pose[1, 2]
+    assert heading == pytest.approx(0.4)
+    behind = np.array([[0.0, 0.0], [-0.3, 0.0]])  # where it was 2 and 5 steps ago (its start), from here
+    along, left = np.array([math.cos(heading), math.sin(heading)]), np.array([-math.sin(heading), math.cos(heading)])
+    np.testing.assert_allclose(obs[1, trail], np.column_stack([behind @ along, behind @ left]).ravel()
+                               / [0.4, 0.4, 1.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(obs[0, trail], [-0.5, 0.0, -0.5, 0.0], atol=1e-6)
+    # a new waypoint keeps the trail; a new episode starts it over
+    sim.retarget(np.array([0]), [[5.0, 2.0]])
+    np.testing.assert_allclose(sim.observe()[0, trail], [-0.5, 0.0, -0.5, 0.0], atol=1e-6)
+    sim.reset([0], [[1.0, 3.0, 0.0]], [[4.0, 3.0]])
+    np.testing.assert_array_equal(sim.observe()[0, trail], 0.0)
+
+
 def run(seed, noise):
     sim = NavSim(open_floor(), NavConfig(noise=noise), 8, seed)
     sim.reset(np.arange(8), np.tile([2.0, 2.0, 0.0], (8, 1)), np.tile([4.0, 2.5], (8, 1)))
@@ -227,6 +257,9 @@ def test_sampled_episodes_are_free_and_reachable():
 def test_bad_inputs():
     with pytest.raises(CprmInputError, match="history must be an integer >= 1"):
         LidarConfig(history=0)
+    for bad in ([0.05], [2.0, float("nan")], "2", [True]):
+        with pytest.raises(CprmInputError, match="trail_seconds"):
+            NavConfig(trail_seconds=bad)
     with pytest.raises(CprmInputError, match="radius"):
         NavSim(open_floor(), quiet(radius=0.2), 1)
     with pytest.raises(CprmInputError, match="batch"):

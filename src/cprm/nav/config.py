@@ -134,6 +134,10 @@ class NavConfig:
     #: full speed, plus ``time_slack`` seconds.
     time_factor: float = 3.0
     time_slack: float = 10.0
+    #: Odometry memory: for each of these lags (s), where the robot was that long ago,
+    #: in its current (estimated) frame. A policy without it cannot tell that it has
+    #: been here before, and dithers at a wall between two ways round it.
+    trail_seconds: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         for name, cls in (("robot", RobotConfig), ("lidar", LidarConfig), ("noise", NoiseConfig),
@@ -146,11 +150,28 @@ class NavConfig:
             if not isinstance(getattr(self, name), cls):
                 raise CprmInputError(f"{name} must be a {cls.__name__} or a table of its fields", field=name)
         check_positive(self, "goal_scale", "time_factor", "time_slack")
+        self.trail_seconds = self._checked_trail()
         r = self.robot
         if r.v_max * r.dt >= 2 * r.radius:
             raise CprmInputError(f"a step moves up to v_max * dt = {r.v_max * r.dt:g} m, not under the robot's diameter "
                                  f"{2 * r.radius:g} m, so it could pass through a thin wall between collision tests",
                                  field="v_max")
+
+    def _checked_trail(self) -> list[float]:
+        t = self.trail_seconds
+        if isinstance(t, (str, bytes)) or not isinstance(t, (list, tuple)):
+            raise CprmInputError(f"trail_seconds must be a list of lags in seconds, got {t!r}", field="trail_seconds")
+        for v in t:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or round(v / self.robot.dt) < 1 or v > 600:
+                raise CprmInputError(f"trail_seconds holds {v!r}: each lag must be a number from one step "
+                                     f"({self.robot.dt:g} s) to 600 s", field="trail_seconds")
+        return [float(v) for v in t]
+
+    @property
+    def trail_steps(self) -> list[int]:
+        """:attr:`trail_seconds` in whole steps."""
+        return [round(t / self.robot.dt) for t in self.trail_seconds]
 
     def time_limit_seconds(self, distance: Any) -> Any:
         """Seconds an episode towards a goal ``distance`` metres away may take."""
@@ -164,6 +185,6 @@ class NavConfig:
 
     @property
     def observation_size(self) -> int:
-        """Ranges (newest scan first), then goal (distance, cos, sin of its bearing), then
-        the last (v, w)."""
-        return self.lidar.rays * self.lidar.history + 5
+        """Ranges (newest scan first), then the trail (x, y per lag), then goal (distance,
+        cos, sin of its bearing), then the last (v, w)."""
+        return self.lidar.rays * self.lidar.history + 2 * len(self.trail_seconds) + 5

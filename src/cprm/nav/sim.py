@@ -79,6 +79,12 @@ class NavSim:
         #: observation fills them all with its one scan.
         self._scans = np.zeros((b, self.config.lidar.history, self.config.lidar.rays), dtype=np.float32)
         self._fresh = np.ones(b, dtype=bool)
+        #: The trail: each robot's last positions in a ring indexed by its own step
+        #: count since :meth:`reset` (``_tick``), long enough for the longest lag.
+        self._lags = np.asarray(self.config.trail_steps, dtype=np.int64)
+        self._ring = int(self._lags.max(initial=0)) + 1
+        self._trail = np.zeros((b, self._ring, 2))
+        self._tick = np.zeros(b, dtype=np.int64)
 
     # -- episodes ---------------------------------------------------------------------
 
@@ -99,6 +105,8 @@ class NavSim:
         self.last_action[idx] = 0.0
         self.steps[idx] = 0
         self._fresh[idx] = True
+        self._trail[idx] = self.pose[idx, None, :2]  # it stood at its start until now
+        self._tick[idx] = 0
         self.goal_field[idx] = -1 if goal_field is None else goal_field
         if (self.goal_field[idx] >= 0).any() and self.goal_fields is None:
             raise CprmInputError("goal_field names a geodesic field, but the simulator holds none", field="goal_field")
@@ -108,7 +116,8 @@ class NavSim:
 
     def retarget(self, which: NDArray[np.intp], goal: FloatArray) -> None:
         """Give robots ``which`` a new goal without stopping them (the next waypoint of
-        a path): the pose and last command stay, the step count and time limit restart."""
+        a path): the pose, last command and trail stay, the step count and time limit
+        restart."""
         idx = np.asarray(which, dtype=np.intp)
         if idx.size == 0:
             return
@@ -169,8 +178,10 @@ class NavSim:
         """Observations ``float32[k, rays * history + 5]``: noisy ranges over
         ``max_range`` (this step's scan, then the earlier ones), the goal's distance over
         ``goal_scale`` and the cosine and sine of its bearing in the (noisy) estimated
-        robot frame, and the last command over its limits. Observing again without a
-        step rescans; the earlier scans stay."""
+        robot frame, and the last command over its limits. Between the scans and the
+        goal, the trail: for each lag, where the robot was then, in the estimated robot
+        frame, over the farthest it can drive in that time (so within ``[-1, 1]``).
+        Observing again without a step rescans; the earlier scans stay."""
         c = self.config
         idx = np.arange(self.batch) if which is None else np.asarray(which, dtype=np.intp)
         k = idx.size
@@ -191,7 +202,14 @@ class NavSim:
         self._fresh[idx] = False
         self._scans[idx, 0] = scan
         obs = np.empty((k, c.observation_size), dtype=np.float32)
-        obs[:, : c.lidar.rays * c.lidar.history] = self._scans[idx].reshape(k, -1)
+        scans = c.lidar.rays * c.lidar.history
+        obs[:, :scans] = self._scans[idx].reshape(k, -1)
+        if self._lags.size:
+            past = self._trail[idx[:, None], (self._tick[idx, None] - self._lags) % self._ring] - estimate[:, None, :2]
+            cos, sin = np.cos(estimate[:, 2:3]), np.sin(estimate[:, 2:3])
+            reach = c.robot.v_max * c.robot.dt * self._lags
+            local = np.stack([cos * past[..., 0] + sin * past[..., 1], cos * past[..., 1] - sin * past[..., 0]], axis=2)
+            obs[:, scans: scans + 2 * self._lags.size] = (local / reach[:, None]).reshape(k, -1)
         obs[:, -5] = np.minimum(dist / c.goal_scale, 2.0)
         obs[:, -4] = np.cos(bearing)
         obs[:, -3] = np.sin(bearing)
@@ -225,6 +243,9 @@ class NavSim:
         pose[:, 2] = wrap_angle(pose[:, 2] + w * r.dt)
         self.pose[idx] = pose
         self.steps[idx] += 1
+        if self._lags.size:
+            self._tick[idx] += 1
+            self._trail[idx, self._tick[idx] % self._ring] = pose[:, :2]
 
         clear = self.floors.clearance(pose[:, :2], self.floor[idx])
         collided = clear < r.radius
