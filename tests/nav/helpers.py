@@ -24,9 +24,7 @@ def grid(cells: np.ndarray, resolution: float = 0.1) -> GridWorld:
 
 class GoToGoal(nn.Module):
     """Turn towards the goal's bearing and drive when facing it: a straight-line local
-    planner, written as a network so it runs through NavPolicy like a learned one.
-    ``east_only`` makes it stand still unless the goal lies east of where it started
-    facing (a policy that succeeds in one direction only)."""
+    planner, written as a network so it runs through NavPolicy like a learned one."""
 
     def __init__(self, rays: int):
         super().__init__()
@@ -43,3 +41,15 @@ class GoToGoal(nn.Module):
 def scripted_policy(config: NavConfig | None = None) -> NavPolicy:
     cfg = config or NavConfig(noise=NoiseConfig.none())
     return NavPolicy(nn.Sequential(GoToGoal(cfg.lidar.rays)), cfg, [], "tanh", name="go-to-goal")
+
+
+class Spin(nn.Module):
+    """Stand still and turn at full rate, whatever it sees."""
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return torch.tensor([[-1.0, 1.0]]).expand(len(obs), 2)
+
+
+def spinning_policy(config: NavConfig | None = None) -> NavPolicy:
+    cfg = config or NavConfig(noise=NoiseConfig.none())
+    return NavPolicy(nn.Sequential(Spin()), cfg, [], "tanh", name="spin")

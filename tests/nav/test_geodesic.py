@@ -12,12 +12,12 @@ from scipy.sparse.csgraph import dijkstra
 from cprm.errors import CprmInputError
 from cprm.nav.config import NavConfig, NoiseConfig
 from cprm.nav.env import NavVecEnv
-from cprm.nav.evaluation import by_way, format_way_table, run_episodes
+from cprm.nav.evaluation import by_way, format_table, format_way_table, run_episodes, summarise
 from cprm.nav.floors import FloorSet
 from cprm.nav.geodesic import GoalFields, grid_graph
 from cprm.nav.sim import NavSim
 from cprm.nav.training import PolicyPreset, load_policy_preset
-from nav.helpers import grid, room, scripted_policy
+from nav.helpers import grid, room, scripted_policy, spinning_policy
 
 
 def walled_floor() -> FloorSet:
@@ -206,6 +206,16 @@ def test_by_way_splits_a_straight_line_policy_by_its_detours():
     assert "way < 1.1×" in format_way_table(by_way(ep))
     with pytest.raises(CprmInputError, match="ways=True"):
         by_way(run_episodes(policy, fs, [2.5], episodes=5, seed=3))
+
+
+def test_stayed_put_counts_timeouts_that_never_left_the_start():
+    fs = walled_floor()
+    (spin,) = summarise(run_episodes(spinning_policy(), fs, [2.5], episodes=30, seed=3))
+    assert spin.timeout == 1.0 and spin.stayed_put == 1.0 and spin.success == 0.0
+    # a go-to-goal policy arrives or drives into the wall: nothing stays put
+    (drive,) = summarise(run_episodes(scripted_policy(), fs, [2.5], episodes=60, seed=3))
+    assert drive.stayed_put == 0.0 and drive.success > 0.3
+    assert "| stayed put |" in format_table([spin]) and "| 100.0% | 100.0% |" in format_table([spin])
 
 
 def test_recorded_episodes_trace_each_run_from_start_to_its_end():

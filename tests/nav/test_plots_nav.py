@@ -39,6 +39,6 @@ def test_roadmap_and_evaluation_figures(tmp_path):
     nodes = np.array([[1.0, 1.0], [3.0, 1.0], [3.0, 3.0]])
     plot_floor_plan(tmp_path / "rm.png", world, nodes, np.array([[0, 1], [1, 2]]), nodes, nodes[0], nodes[-1], "t")
     assert (tmp_path / "rm.png").stat().st_size > 0
-    rows = [DistanceResult(d, 10, 0.9, 0.05, 0.05, 3.0, 1.1, 8, 1.0, 0.5) for d in (1.0, 5.0)]
+    rows = [DistanceResult(d, 10, 0.9, 0.05, 0.05, 0.0, 3.0, 1.1, 8, 1.0, 0.5) for d in (1.0, 5.0)]
     plot_evaluation(tmp_path / "ev.png", rows, "t")
     assert (tmp_path / "ev.png").stat().st_size > 0

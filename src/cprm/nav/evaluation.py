@@ -33,6 +33,9 @@ class DistanceResult:
     success: float
     collision: float
     timeout: float
+    #: Episodes that ran out of time having driven less than :data:`STAYED_PUT` metres:
+    #: a policy turning on the spot, not one lost on the way.
+    stayed_put: float
     #: Mean time (s) of the successful episodes (NaN if none).
     time_to_goal: float
     #: Mean driven length over straight-line distance, successful episodes.
@@ -104,6 +107,9 @@ def shortest_ways(floors: FloorSet, floor: NDArray[np.int64], start: NDArray[np.
     return GoalFields(floors, cells, limit).distance(np.arange(len(cells)), start)
 
 
+#: Driven length (m) under which a timed-out episode counts as having stayed put.
+STAYED_PUT = 1.0
+
 #: Bounds of the shortest way's length over the straight distance, for :func:`by_way`
 #: (the first starts at 0: grid rounding can put a straight way a hair under 1).
 WAY_BINS = (0.0, 1.1, 1.5, 2.0, 3.0, math.inf)
@@ -160,8 +166,10 @@ def summarise(ep: Episodes, floors: NDArray[np.intp] | None = None) -> list[Dist
         t = float(np.mean(res.steps[ok]) * ep.dt) if ok.any() else float("nan")
         straight = np.linalg.norm(ep.goal[ok] - ep.start[ok, :2], axis=1)
         ratio = float(np.mean(res.length[ok] / straight)) if ok.any() else float("nan")
+        stayed = res.timed_out & (res.length < STAYED_PUT)
         out.append(DistanceResult(float(d), int(sel.sum()), _rate(res.reached, sel), _rate(res.collided, sel),
-                                  _rate(res.timed_out, sel), t, ratio, int((sel & ep.in_sight).sum()),
+                                  _rate(res.timed_out, sel), _rate(stayed, sel), t, ratio,
+                                  int((sel & ep.in_sight).sum()),
                                   _rate(res.reached, sel & ep.in_sight), _rate(res.reached, sel & ~ep.in_sight)))
     return out
 
@@ -178,12 +186,12 @@ def _rate(flags: np.ndarray, mask: np.ndarray) -> float:
 
 def format_table(results: list[DistanceResult]) -> str:
     """A markdown table of an evaluation."""
-    lines = ["| distance (m) | episodes | success | collision | timeout | time to goal (s) | driven / straight "
-             "| goal in sight | success in sight | success behind a wall |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| distance (m) | episodes | success | collision | timeout | stayed put | time to goal (s) "
+             "| driven / straight | goal in sight | success in sight | success behind a wall |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         lines.append(f"| {r.distance:g} | {r.episodes} | {r.success:.1%} | {r.collision:.1%} | {r.timeout:.1%} | "
-                     f"{r.time_to_goal:.1f} | {r.path_ratio:.2f} | {r.in_sight / max(r.episodes, 1):.0%} | "
+                     f"{r.stayed_put:.1%} | {r.time_to_goal:.1f} | {r.path_ratio:.2f} | {r.in_sight / max(r.episodes, 1):.0%} | "
                      f"{r.in_sight_success:.1%} | {r.behind_success:.1%} |")
     return "\n".join(lines)
 
