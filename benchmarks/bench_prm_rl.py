@@ -25,7 +25,7 @@ from threadpoolctl import threadpool_limits
 from cprm.maps import load_map
 from cprm.nav.policy import load_policy
 from cprm.nav.rollout import execute_path
-from cprm.planners.prm_rl import PRMRL, PRMRLConfig, verify_edges
+from cprm.planners.prm_rl import HEADINGS, PRMRL, PRMRLConfig, verify_edges
 from cprm.worlds import generate_world
 
 
@@ -46,19 +46,21 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=300)
     parser.add_argument("--office-seed", type=int, default=2000, help="A test floor of the office-ppo preset.")
     parser.add_argument("--no-map", action="store_true", help="Only the office floor, not tb3_office_raw as well.")
+    parser.add_argument("--headings", choices=HEADINGS, default="uniform", help="Start headings of an edge's trials.")
     args = parser.parse_args()
     policy = load_policy(args.policy)
     torch.set_num_threads(1)
     floors = {f"office seed {args.office_seed}": generate_world("office", args.office_seed, {"size_max": 30.0})}
     if not args.no_map:
         floors["tb3_office_raw"] = load_map("tb3_office_raw")
-    print(f"PRM-RL with policy {args.policy}, n = {args.n}, edges up to 5 m, 20 noisy trials each, one core")
+    print(f"PRM-RL with policy {args.policy}, n = {args.n}, edges up to 5 m, 20 noisy trials each "
+          f"({args.headings} headings), one core")
     print("| floor | size (m) | nodes | candidates | edges kept | strong components (largest) | rollouts | "
           "robot-steps | build (s) | robot-steps/s | query | executed 20x |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     with threadpool_limits(1):
         for name, world in floors.items():
-            planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0)).build()
+            planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0, headings=args.headings)).build()
             rm, info = planner.roadmap_, planner.build_
             assert rm is not None and info is not None
             steps = planner.stats["build_robot_steps"]
@@ -80,7 +82,7 @@ def main() -> None:
         # What the early-stopping edge test saves: the same candidates of the first floor,
         # every trial run to its end against one screening trial then stop-at-first-failure.
         name, world = next(iter(floors.items()))
-        planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0))
+        planner = PRMRL(world, policy, PRMRLConfig(n=args.n, seed=0, headings=args.headings))
         nodes, _ = planner.floors.sample_starts(np.random.default_rng(0), 0, min(args.n, 150))
         i, j = np.nonzero((np.linalg.norm(nodes[:, None] - nodes[None], axis=-1) <= 5.0) & ~np.eye(len(nodes), dtype=bool))
         region = planner.floors.region(nodes, 0)
@@ -91,7 +93,7 @@ def main() -> None:
         print("|---|---:|---:|---:|---:|")
         for label, early in (("every trial to its end", False), ("screen 1, then stop at the first failure", True)):
             t = verify_edges(policy, planner.floors, 0, nodes[i], nodes[j], 20, np.random.default_rng(3), policy.config,
-                             stop_early=early)
+                             stop_early=early, spread=args.headings == "spread")
             print(f"| {label} | {int(t.kept(20).sum()):,} | {t.rollouts:,} | {t.robot_steps:,} | {t.seconds:.1f} |")
 
 

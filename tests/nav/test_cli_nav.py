@@ -51,12 +51,14 @@ def test_plan_prm_rl_and_execute(floor, policy_file, tmp_path, capsys):
     out = tmp_path / "plan.json"
     code, text, err = run(["plan", "--planner", "prm-rl", "--world", floor, "--start", f"{s[0]},{s[1]}",
                            "--goal", f"{g[0]},{g[1]}", "--policy", policy_file, "--n", 30, "--trials", 2,
-                           "--json", out, "--save-roadmap", "--plot", tmp_path / "plan.png"], capsys)
+                           "--headings", "spread", "--json", out, "--save-roadmap", "--plot", tmp_path / "plan.png"],
+                          capsys)
     assert code in (0, 1), err
     assert "directed edges of" in text and "rollouts" in text
     data = json.loads(out.read_text())
     assert data["planner"] == "prm-rl" and data["roadmap"]["nodes"] == 30
-    assert data["config"]["trials"] == 2 and (tmp_path / "plan.png").stat().st_size > 0
+    assert data["config"]["trials"] == 2 and data["config"]["headings"] == "spread"
+    assert (tmp_path / "plan.png").stat().st_size > 0
     # execute runs any path given as x,y lines
     path = tmp_path / "path.csv"
     path.write_text(f"{s[0]},{s[1]}\n{g[0]},{g[1]}\n")
@@ -140,6 +142,8 @@ total_timesteps = 256
     (["plan", "--planner", "prm-rl", "--world", "FLOOR", "--start", "1,1", "--goal", "2,2", "--robot-radius", "2"],
      "--robot-radius does not apply"),
     (["plan", "--planner", "uniform", "--world", "BOXES", "--trials", "3"], "--trials applies only to the policy planners"),
+    (["plan", "--planner", "uniform", "--world", "BOXES", "--headings", "spread"],
+     "--headings applies only to the policy planners"),
     (["execute", "--world", "FLOOR", "--path", "BADPATH", "--seed", "-1"], "--seed"),
     (["train-policy", "--out", "OUT", "--timesteps", "0"], "--timesteps"),
 ])

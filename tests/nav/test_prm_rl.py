@@ -3,16 +3,21 @@ queries, and path execution, with a scripted straight-line policy."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
+import torch
+from torch import nn
 
 from cprm.errors import CprmInputError
 from cprm.nav.config import NavConfig, NoiseConfig, RobotConfig
 from cprm.nav.floors import FloorSet
+from cprm.nav.policy import NavPolicy
 from cprm.nav.rollout import RolloutResult, execute_path
 from cprm.planners import prm_rl
 from cprm.planners.prm_rl import PRMRL, PRMRLConfig, verify_edges
-from nav.helpers import grid, room, scripted_policy
+from nav.helpers import GoToGoal, grid, room, scripted_policy
 
 
 def pillar_room():
@@ -195,3 +200,52 @@ def test_a_failed_group_stops_its_other_robots():
     np.testing.assert_array_equal(res.aborted, [False, True, False])
     assert res.reached[2] and not res.reached[1] and not res.timed_out[1]
     assert res.steps[1] == res.steps[0] < res.steps[2]
+
+
+class BlindBehind(nn.Module):
+    """Go to the goal, unless it starts more than 150 degrees off the heading: then drive
+    straight on, away from it, for good (a policy with a band of hopeless headings)."""
+
+    def __init__(self, rays: int):
+        super().__init__()
+        self.rays = rays
+        self.go = GoToGoal(rays)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        behind = obs[:, self.rays + 1] < math.cos(math.radians(150))
+        return torch.where(behind[:, None], torch.tensor([[1.0, 0.0]]), self.go(obs))
+
+
+def test_spread_headings_catch_a_band_that_uniform_draws_miss():
+    cfg = NavConfig(robot=RobotConfig(goal_tolerance=TOLERANCE), noise=NoiseConfig.none())
+    pol = NavPolicy(nn.Sequential(BlindBehind(cfg.lidar.rays)), cfg, [], "tanh", name="blind-behind")
+    fs = FloorSet([grid(room(80, 50))], 0.3)
+    rng = np.random.default_rng(0)
+    a = np.column_stack([rng.uniform(2.0, 3.0, 300), rng.uniform(1.5, 3.5, 300)])
+    b = a + [2.0, 0.0]
+    uniform = verify_edges(pol, fs, 0, a, b, 20, np.random.default_rng(1), cfg)
+    spread = verify_edges(pol, fs, 0, a, b, 20, np.random.default_rng(1), cfg, spread=True)
+    # a band of 1/6 of the circle: 20 independent draws miss it (5/6)^20 = 2.6% of the time
+    assert 1 <= uniform.kept(20).sum() <= 25
+    assert spread.kept(20).sum() == 0
+
+
+def test_spread_headings_cover_the_circle(monkeypatch):
+    seen = []
+
+    def record(policy, floors, floor, start, goal, rng, config, group=None):
+        seen.append(start[:, 2].copy())
+        n = len(start)
+        return RolloutResult(np.ones(n, dtype=bool), np.zeros(n, dtype=bool), np.ones(n, dtype=np.int64), np.ones(n))
+
+    monkeypatch.setattr(prm_rl, "rollout", record)
+    pol = scripted_policy()
+    fs = FloorSet([grid(room())], 0.3)
+    verify_edges(pol, fs, 0, np.full((50, 2), 1.0), np.full((50, 2), 2.0), 20, np.random.default_rng(0), pol.config,
+                 spread=True)
+    heads = np.column_stack([seen[0].reshape(50, 1), seen[1].reshape(50, 19)])  # the screening trial, then the rest
+    assert np.all((heads >= -np.pi) & (heads < np.pi))
+    gaps = np.diff(np.sort(heads, axis=1), axis=1, append=np.sort(heads, axis=1)[:, :1] + 2 * np.pi)
+    assert gaps.max() < 2 * (2 * np.pi / 20)  # no two slices in a row go untried
+    with pytest.raises(CprmInputError, match="headings must be one of uniform, spread"):
+        PRMRLConfig(headings="random")

@@ -195,11 +195,25 @@ def test_trail_says_where_the_robot_was_in_its_own_frame():
     np.testing.assert_allclose(obs[1, trail], np.column_stack([behind @ along, behind @ left]).ravel()
                                / [0.4, 0.4, 1.0, 1.0], atol=1e-6)
     np.testing.assert_allclose(obs[0, trail], [-0.5, 0.0, -0.5, 0.0], atol=1e-6)
-    # a new waypoint keeps the trail; a new episode starts it over
-    sim.retarget(np.array([0]), [[5.0, 2.0]])
-    np.testing.assert_allclose(sim.observe()[0, trail], [-0.5, 0.0, -0.5, 0.0], atol=1e-6)
+    # a new episode starts it over
     sim.reset([0], [[1.0, 3.0, 0.0]], [[4.0, 3.0]])
     np.testing.assert_array_equal(sim.observe()[0, trail], 0.0)
+
+
+def test_trail_restarts_at_a_new_waypoint():
+    """A leg of a path starts with the trail an edge test starts with: the robot
+    standing where it is, whatever it drove before."""
+    cfg = quiet()
+    cfg.trail_seconds = [0.4]
+    sim = NavSim(open_floor(), cfg, 1, 0)
+    sim.reset([0], [[1.0, 1.0, 0.0]], [[5.0, 1.0]])
+    for _ in range(4):
+        obs = sim.step(np.array([[1.0, 0.0]])).observation
+    rays = cfg.lidar.rays
+    np.testing.assert_allclose(obs[0, rays: rays + 2], [-1.0, 0.0], atol=1e-6)
+    sim.retarget(np.array([0]), [[1.5, 3.0]])
+    np.testing.assert_array_equal(sim.observe()[0, rays: rays + 2], 0.0)
+    np.testing.assert_allclose(sim.pose[0], [1.8, 1.0, 0.0])  # it did not move
 
 
 def run(seed, noise):

@@ -97,6 +97,9 @@ def summary(result: Any, connection: str) -> str:
                  help="prm-rl: noisy rollouts per edge, all of which must succeed (default 20)."),
     click.option("--separation", type=float, default=None,
                  help="critical-prm-rl: metres between critical states (default 1.5; 0: the paper's plain draw)."),
+    click.option("--headings", type=click.Choice(["uniform", "spread"]), default=None,
+                 help="prm-rl: start headings of an edge's trials, independent draws (default) or one per slice "
+                      "of the circle, which no narrow band of failing headings escapes."),
 )
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the result as JSON.")
 @click.option("--save-roadmap", is_flag=True, help="Put the roadmap's states and edges into the JSON (large).")
@@ -105,7 +108,7 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
          gamma_multiplier: float, query_connection: str | None, resolution: float | None, model: str | None,
          lam: float | None, gamma: float | None, time_limit: float, robot: str, robot_radius: float | None,
          policy: str | None, max_edge_length: float | None, trials: int | None, separation: float | None,
-         json_out: str | None, save_roadmap: bool, plot_out: str | None) -> None:
+         headings: str | None, json_out: str | None, save_roadmap: bool, plot_out: str | None) -> None:
     """Plan from start to goal in a world file."""
     if json_out:
         check_output_file(json_out)
@@ -129,11 +132,11 @@ def plan(world_path: str, start: str | None, goal: str | None, planner: str, n: 
             raise CprmInputError(f"{unused[0]} does not apply to planner {planner}: its robot is the policy's disc and "
                                  "its edges are policy rollouts")
         return plan_with_policy(world_path, start, goal, n, seed, policy, max_edge_length, trials, json_out,
-                                save_roadmap, plot_out, planner, model, lam, gamma, separation)
+                                save_roadmap, plot_out, planner, model, lam, gamma, separation, headings)
     if separation is not None:
         raise CprmInputError(f"--separation applies only to the learned policy planners, not to {planner}")
     policy_only = [flag for flag, value in (("--policy", policy), ("--max-edge-length", max_edge_length),
-                                            ("--trials", trials)) if value is not None]
+                                            ("--trials", trials), ("--headings", headings)) if value is not None]
     if policy_only:
         raise CprmInputError(f"{policy_only[0]} applies only to the policy planners ({', '.join(POLICY_METHODS)})")
     n = 2000 if n is None else n
@@ -197,7 +200,8 @@ def draw(out: str, world: World, checker: CollisionChecker, result: Any, planner
 def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: int | None, seed: int, policy: str | None,
                      max_edge_length: float | None, trials: int | None, json_out: str | None, save_roadmap: bool,
                      plot_out: str | None, planner: str = "prm-rl", model: str | None = None,
-                     lam: float | None = None, gamma: float | None = None, separation: float | None = None) -> None:
+                     lam: float | None = None, gamma: float | None = None, separation: float | None = None,
+                     headings: str | None = None) -> None:
     """``cprm plan --planner prm-rl`` (or ``critical-prm-rl``, ``critical-local-prm-rl``):
     a roadmap of policy rollouts on a floor (ROS map or grid)."""
     from cprm.cli.nav import load_floor
@@ -205,8 +209,8 @@ def plan_with_policy(world_path: str, start: str | None, goal: str | None, n: in
     from cprm.planners.critical_prm_rl import CriticalPRMRLConfig
     from cprm.planners.prm_rl import PRMRLConfig
 
-    extra: dict[str, Any] = {k: v for k, v in (("n", n), ("max_edge_length", max_edge_length), ("trials", trials))
-                             if v is not None}
+    extra: dict[str, Any] = {k: v for k, v in (("n", n), ("max_edge_length", max_edge_length), ("trials", trials),
+                                               ("headings", headings)) if v is not None}
     loaded = None
     config: PRMRLConfig
     if planner == "prm-rl":

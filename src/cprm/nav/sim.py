@@ -116,11 +116,15 @@ class NavSim:
 
     def retarget(self, which: NDArray[np.intp], goal: FloatArray) -> None:
         """Give robots ``which`` a new goal without stopping them (the next waypoint of
-        a path): the pose, last command and trail stay, the step count and time limit
-        restart."""
+        a path): the pose and last command stay, the step count and time limit restart,
+        and so does the trail. Where the robot was on its way to the last waypoint says
+        nothing about the way to this one, and a leg then starts as the roadmap's edge
+        tests start (``test_trail_restarts_at_a_new_waypoint``)."""
         idx = np.asarray(which, dtype=np.intp)
         if idx.size == 0:
             return
+        self._trail[idx] = self.pose[idx, None, :2]
+        self._tick[idx] = 0
         self.goal[idx] = np.asarray(goal, dtype=np.float64).reshape(-1, 2)
         noise = self.config.noise.goal_std
         self.goal_estimate[idx] = self.goal[idx] + (self.rng.normal(0.0, noise, (idx.size, 2)) if noise else 0.0)

@@ -5,7 +5,8 @@ its endpoints lie within ``max_edge_length`` (the policy's range) and in the sam
 connected region of the floor; it becomes an edge only if **all** ``trials`` noisy
 rollouts of the policy from ``i`` reach ``j`` without collision in time. Each trial
 starts where and how a robot executing a path may arrive at ``i``: anywhere within the
-goal tolerance of it (uniform over that disc, where free) and with a uniform heading. ``i -> j`` says nothing
+goal tolerance of it (uniform over that disc, where free) and with a uniform heading
+(``headings = "spread"``: one per slice of the circle). ``i -> j`` says nothing
 about ``j -> i``: the two directions are tested separately, and the graph is directed.
 An edge weighs its straight-line length, as in a PRM, so costs compare across local
 planners; the mean distance its rollouts drove (which stops within the goal tolerance)
@@ -38,6 +39,8 @@ from cprm.nav.rollout import rollout
 from cprm.planners.base import BuildInfo, PlanResult, PRMConfig
 from cprm.worlds.grid import GridWorld
 
+HEADINGS = ("uniform", "spread")
+
 
 @dataclass
 class PRMRLConfig(PRMConfig):
@@ -56,9 +59,19 @@ class PRMRLConfig(PRMConfig):
     #: PRM-RL links its ordinary nodes within this r_n and its critical ones, the start
     #: and the goal as far as the policy reaches (``max_edge_length``).
     radius: float | None = None
+    #: Start headings of an edge's trials: ``"uniform"``, one independent draw per trial;
+    #: ``"spread"``, one per equal slice of the circle (a random turn per pair). A path's
+    #: robot arrives at a node with the heading its last edge gives it, and a policy
+    #: can fail every time from a narrow band of headings that 20 independent draws
+    #: miss with fair odds (a band of 1/8 of the circle, 7% of the time); spread
+    #: headings never miss a band wider than one slice.
+    headings: str = "uniform"
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.headings not in HEADINGS:
+            raise CprmInputError(f"headings must be one of {', '.join(HEADINGS)}, got {self.headings!r}",
+                                 field="headings")
         if not (self.max_edge_length > 0 and math.isfinite(self.max_edge_length)):
             raise CprmInputError(f"max_edge_length must be a positive number, got {self.max_edge_length}",
                                  field="max_edge_length")
@@ -123,12 +136,15 @@ class EdgeTest:
 
 def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: FloatArray, trials: int,
                  rng: np.random.Generator, config: NavConfig, heading: FloatArray | None = None,
-                 jitter: NDArray[np.bool_] | bool = True, stop_early: bool = True, screen: int = 1) -> EdgeTest:
+                 jitter: NDArray[np.bool_] | bool = True, stop_early: bool = True, screen: int = 1,
+                 spread: bool = False) -> EdgeTest:
     """Roll out ``trials`` times from each ``a[k]`` to ``b[k]`` and count the successes.
 
     ``heading[k]`` fixes pair k's start heading (NaN, or no ``heading``: uniform, drawn
-    per trial); where ``jitter`` holds, each trial starts uniformly within the goal
-    tolerance of ``a[k]`` (at ``a[k]`` itself where that spot is not free).
+    per trial, or with ``spread`` trial t of a pair drawn within the t-th of ``trials``
+    equal slices of the circle, turned by a random angle per pair); where ``jitter``
+    holds, each trial starts uniformly within the goal tolerance of ``a[k]`` (at
+    ``a[k]`` itself where that spot is not free).
 
     An edge needs every trial to arrive, so with ``stop_early`` (the default) failing
     pairs are not driven to the end: first ``screen`` trials of every pair run in one
@@ -145,14 +161,21 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
     head = None if heading is None else np.asarray(heading, dtype=np.float64)
     jit = np.broadcast_to(np.asarray(jitter, dtype=bool), (m,))
     started = m * trials
+    slices = None
+    if spread:  # every trial's slice of the circle, drawn up front so screening leaves them be
+        turn = rng.uniform(0.0, 2 * np.pi, (m, 1))
+        slices = (turn + (np.arange(trials) + rng.random((m, trials))) * (2 * np.pi / trials)) % (2 * np.pi) - np.pi
     if not stop_early or not 1 <= screen < trials:
-        ok, length, hit, steps = _trials(policy, floors, floor, a, b, trials, rng, config, head, jit, stop_early)
+        ok, length, hit, steps = _trials(policy, floors, floor, a, b, trials, rng, config, head, jit, stop_early,
+                                         slices)
     else:
-        ok1, len1, hit1, steps = _trials(policy, floors, floor, a, b, screen, rng, config, head, jit, True)
+        ok1, len1, hit1, steps = _trials(policy, floors, floor, a, b, screen, rng, config, head, jit, True,
+                                         None if slices is None else slices[:, :screen])
         ok, length, hit = ok1.copy(), len1.copy(), hit1.copy()
         live = np.flatnonzero(ok1 == screen)
         ok2, len2, hit2, steps2 = _trials(policy, floors, floor, a[live], b[live], trials - screen, rng, config,
-                                          None if head is None else head[live], jit[live], True)
+                                          None if head is None else head[live], jit[live], True,
+                                          None if slices is None else slices[live, screen:])
         ok[live] += ok2
         length[live] += len2
         hit[live] += hit2
@@ -164,15 +187,17 @@ def verify_edges(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray,
 
 def _trials(policy: NavPolicy, floors: FloorSet, floor: int, a: FloatArray, b: FloatArray, trials: int,
             rng: np.random.Generator, config: NavConfig, heading: FloatArray | None, jitter: NDArray[np.bool_],
-            stop_early: bool) -> tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], int]:
+            stop_early: bool, spread: FloatArray | None = None) -> tuple[NDArray[np.int64], FloatArray,
+                                                                       NDArray[np.int64], int]:
     """``trials`` rollouts of every pair in one batch: successes, summed driven length of
-    the successful ones, collisions, and robot-steps."""
+    the successful ones, collisions, and robot-steps. Headings are uniform draws, or
+    ``spread[pair, trial]``, where ``heading`` does not fix them."""
     m = len(a)
     if m == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0, dtype=np.int64), 0
     rep_a = np.repeat(a, trials, axis=0)
     rep_b = np.repeat(b, trials, axis=0)
-    h = rng.uniform(-np.pi, np.pi, m * trials)
+    h = rng.uniform(-np.pi, np.pi, m * trials) if spread is None else spread.ravel()
     if heading is not None:
         fixed = np.repeat(heading, trials)
         h = np.where(np.isnan(fixed), h, fixed)
@@ -331,7 +356,8 @@ class PRMRL(FloorPRM):
                   jitter: NDArray[np.bool_] | bool = True) -> EdgeTest:
         """The edge rule on pairs ``a[k] -> b[k]`` (:func:`verify_edges` with this planner's
         policy, trials, noise and generator), counted in ``stats`` under ``phase``."""
-        t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter)
+        t = verify_edges(self.policy, self.floors, 0, a, b, self.config.trials, self.rng, self.sim_config, heading, jitter,
+                         spread=self.config.headings == "spread")
         self.stats[f"{phase}_rollouts"] = self.stats.get(f"{phase}_rollouts", 0) + t.rollouts
         self.stats[f"{phase}_robot_steps"] = self.stats.get(f"{phase}_robot_steps", 0) + t.robot_steps
         return t
