@@ -64,7 +64,7 @@ class PRMRLConfig(PRMConfig):
     #: robot arrives at a node with the heading its last edge gives it, and a policy
     #: can fail every time from a narrow band of headings that 20 independent draws
     #: miss with fair odds (a band of 1/8 of the circle, 7% of the time); spread
-    #: headings never miss a band wider than one slice.
+    #: headings never miss a band two slices wide (36 degrees at 20 trials).
     headings: str = "uniform"
 
     def __post_init__(self) -> None:
