@@ -179,7 +179,7 @@ class NavSim:
     # -- sensing ----------------------------------------------------------------------
 
     def observe(self, which: NDArray[np.intp] | None = None) -> NDArray[np.float32]:
-        """Observations ``float32[k, rays * history + 5]``: noisy ranges over
+        """Observations ``float32[k, config.observation_size]``: noisy ranges over
         ``max_range`` (this step's scan, then the earlier ones), the goal's distance over
         ``goal_scale`` and the cosine and sine of its bearing in the (noisy) estimated
         robot frame, and the last command over its limits. Between the scans and the
