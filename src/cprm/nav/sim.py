@@ -105,8 +105,7 @@ class NavSim:
         self.last_action[idx] = 0.0
         self.steps[idx] = 0
         self._fresh[idx] = True
-        self._trail[idx] = self.pose[idx, None, :2]  # it stood at its start until now
-        self._tick[idx] = 0
+        self._restart_trail(idx)
         self.goal_field[idx] = -1 if goal_field is None else goal_field
         if (self.goal_field[idx] >= 0).any() and self.goal_fields is None:
             raise CprmInputError("goal_field names a geodesic field, but the simulator holds none", field="goal_field")
@@ -123,8 +122,7 @@ class NavSim:
         idx = np.asarray(which, dtype=np.intp)
         if idx.size == 0:
             return
-        self._trail[idx] = self.pose[idx, None, :2]
-        self._tick[idx] = 0
+        self._restart_trail(idx)
         self.goal[idx] = np.asarray(goal, dtype=np.float64).reshape(-1, 2)
         noise = self.config.noise.goal_std
         self.goal_estimate[idx] = self.goal[idx] + (self.rng.normal(0.0, noise, (idx.size, 2)) if noise else 0.0)
@@ -132,6 +130,11 @@ class NavSim:
         self.goal_field[idx] = -1
         self._distance[idx] = np.linalg.norm(self.goal[idx] - self.pose[idx, :2], axis=1)
         self.step_limit[idx] = self.time_limit(self._distance[idx])
+
+    def _restart_trail(self, idx: NDArray[np.intp]) -> None:
+        """Robots ``idx`` remember only where they stand now, as if they had stood there."""
+        self._trail[idx] = self.pose[idx, None, :2]
+        self._tick[idx] = 0
 
     def _progress_distance(self, idx: NDArray[np.intp], xy: FloatArray, straight: FloatArray) -> FloatArray:
         """How far robots ``idx`` at ``xy`` are from their goals, for the progress reward:
