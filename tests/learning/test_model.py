@@ -81,6 +81,25 @@ def test_shipped_models_load_and_predict() -> None:
         pred = model.predict(world, x)
         assert pred.shape == (20,) and np.all(pred >= 0) and np.all(np.isfinite(pred))
 
+def test_conv_predictions_come_in_chunks_that_bound_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The 80² floor network's first feature map holds 16 x 73² values a state: a dense
+    map of a floor (40,000 states) in one call ran out of 24 GiB. Calls are cut to the
+    activation budget, and cutting them does not change the answers (beyond float
+    rounding: the kernels sum in another order for another batch size)."""
+    import cprm.learning.model as model_module
+
+    model = load_model("office-prmrl-physical")
+    assert model.chunk_rows == model_module.PREDICT_ACTIVATIONS // (16 * 73 * 73)
+    assert load_model("narrow2d-local-paper").chunk_rows == model_module.PREDICT_CHUNK  # small maps: no cut
+    world = generate_world("office", seed=3)
+    x = np.column_stack([np.linspace(2, 18, 60), np.linspace(3, 15, 60)])
+    whole = model.predict(world, x, log=True)
+    monkeypatch.setattr(model_module, "PREDICT_ACTIVATIONS", 7 * 16 * 73 * 73)
+    small = load_model("office-prmrl-physical")
+    assert small.chunk_rows == 7
+    np.testing.assert_allclose(small.predict(world, x, log=True), whole, rtol=1e-4, atol=1e-4)
+
+
 @pytest.mark.parametrize("name", ["narrow2d-local", "narrow2d-local-paper", "narrow3d-local", "narrow3d-local-paper"])
 def test_bfloat16_inference_agrees_with_float32(name: str) -> None:
     model = load_model(name, precision="float32")

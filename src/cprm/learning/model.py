@@ -34,6 +34,10 @@ MODEL_FORMAT = "cprm-model"
 MODEL_VERSION = 2
 #: States per network call: bounds memory, keeps batches large enough to be fast.
 PREDICT_CHUNK = 65_536
+#: Values the largest layer output of one torch network call may hold (4 GiB as float32):
+#: a floor network's first feature map holds up to 138k values a state, so 65,536 states
+#: at once would need tens of gigabytes. Every batch the benchmarks make stays whole.
+PREDICT_ACTIVATIONS = 1 << 30
 
 
 def bfloat16_is_fast() -> bool:
@@ -68,6 +72,7 @@ class CriticalityModel:
         self.network = network.eval()
         self.info = info or {}
         self._empty: float | None = None
+        self._chunk_rows: int | None = None
         self.set_precision(precision, runtime)
 
     @property
@@ -139,11 +144,31 @@ class CriticalityModel:
         out = np.empty(len(features), dtype=np.float32)
         net = self._inference
         first = next(net.parameters())
+        rows = self.chunk_rows
         with torch.inference_mode():
-            for lo in range(0, len(features), PREDICT_CHUNK):
-                x = torch.from_numpy(np.ascontiguousarray(features[lo : lo + PREDICT_CHUNK]))
+            for lo in range(0, len(features), rows):
+                x = torch.from_numpy(np.ascontiguousarray(features[lo : lo + rows]))
                 out[lo : lo + len(x)] = net(x.to(first.device, first.dtype)).float().cpu().numpy()
         return out
+
+    @property
+    def chunk_rows(self) -> int:
+        """States per torch network call: :data:`PREDICT_CHUNK`, or fewer where their
+        largest layer output (measured on one zero state) would pass
+        :data:`PREDICT_ACTIVATIONS` values."""
+        if self._chunk_rows is None:
+            net, sizes = self._inference, []
+            first = next(net.parameters())
+            hooks = [m.register_forward_hook(lambda _m, _i, out: sizes.append(out.numel()))
+                     for m in net.modules() if not any(m.children())]
+            try:
+                with torch.inference_mode():
+                    net(torch.zeros((1, self.spec.size), device=first.device, dtype=first.dtype))
+            finally:
+                for h in hooks:
+                    h.remove()
+            self._chunk_rows = max(1, min(PREDICT_CHUNK, PREDICT_ACTIVATIONS // max(self.spec.size, *sizes)))
+        return self._chunk_rows
 
     @property
     def empty_value(self) -> float:
