@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 
-from cprm.bench.floors import FloorBenchConfig, run_floor_bench
+from cprm.bench.floors import FloorBenchConfig, rates, run_floor_bench
 
 
 def main() -> None:
@@ -40,6 +40,10 @@ def main() -> None:
     parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
     parser.add_argument("--bootstrap", type=int, default=FloorBenchConfig.bootstrap,
                         help="Bootstrap resamples behind the intervals of the time ratios (0: none).")
+    parser.add_argument("--levels", type=rates, default=FloorBenchConfig.levels,
+                        help="Success rates to report each method's time to, e.g. 0.3,0.4,0.5.")
+    parser.add_argument("--interval-levels", type=rates, default=FloorBenchConfig.interval_levels,
+                        help="Success rates whose time ratios get bootstrap intervals.")
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
     parser.add_argument("--reuse", default="", help="Comma-separated other reports (.json) whose matching runs count.")
     parser.add_argument("--out", default="benchmarks/results/critical-prm-rl")
@@ -49,7 +53,7 @@ def main() -> None:
                            a.sl_model, a.executions, a.workers,
                            tuple(int(n) for n in a.uniform_ns.split(",") if n),
                            tuple(int(n) for n in a.range_ns.split(",") if n), lam=a.lam, separation=a.separation,
-                           bootstrap=a.bootstrap)
+                           bootstrap=a.bootstrap, levels=a.levels, interval_levels=a.interval_levels)
     print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
 
 

@@ -14,8 +14,9 @@ Two parts:
 Writes benchmarks/results/physical-analogue.{txt,json,png} and
 benchmarks/results/physical-analogue-execution.{txt,json,png}.
 
-Run: .venv/bin/python benchmarks/bench_physical_analogue.py [--ns 100,200,300] [--workers 2]
-         [--uniform-ns 400,600] [--uniform-n 400 --critical-n 200] [--resume] [--separation 0]
+Run: .venv/bin/python benchmarks/bench_physical_analogue.py [--ns 100,200,300] [--seeds 0,1,2] [--workers 2]
+         [--uniform-ns 400,600] [--uniform-n 400 --critical-n 200] [--resume] [--reuse other.json]
+         [--model office-prmrl-physical] [--separation 0]
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from __future__ import annotations
 import argparse
 
 from cprm.bench.execution import ExecutionComparisonConfig, run_execution_comparison
-from cprm.bench.floors import FloorBenchConfig, run_floor_bench
+from cprm.bench.floors import FloorBenchConfig, rates, run_floor_bench
 
 
 def main() -> None:
@@ -34,12 +35,19 @@ def main() -> None:
     parser.add_argument("--min-distance", type=float, default=6.0)
     parser.add_argument("--methods", default="prm-rl,prm-rl-range,critical-prm-rl")
     parser.add_argument("--ns", default="100,200,300")
+    parser.add_argument("--seeds", default="0", help="Roadmap seeds: one roadmap per method, budget and seed.")
     parser.add_argument("--uniform-ns", default="400,600", help="Extra budgets for prm-rl only.")
     parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
     parser.add_argument("--separation", type=float, default=FloorBenchConfig().separation,
                         help="Metres between critical states (0: the paper's plain draw).")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--levels", type=rates, default=FloorBenchConfig.levels,
+                        help="Success rates to report each method's time to, e.g. 0.3,0.4,0.5.")
+    parser.add_argument("--interval-levels", type=rates, default=FloorBenchConfig.interval_levels,
+                        help="Success rates whose time ratios get bootstrap intervals.")
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
+    parser.add_argument("--reuse", default="", help="Comma-separated other reports (.json) whose matching runs count "
+                        "(a report made with another --model lends its uniform runs).")
     parser.add_argument("--uniform", default="prm-rl", help="The execution comparison's uniform rule (or prm-rl-range).")
     parser.add_argument("--uniform-n", type=int, default=200, help="The execution comparison's uniform roadmap.")
     parser.add_argument("--critical-n", type=int, default=200, help="The execution comparison's critical roadmap.")
@@ -51,12 +59,13 @@ def main() -> None:
     a = parser.parse_args()
     if not a.skip_curves:
         cfg = FloorBenchConfig(problems=a.problems, min_distance=a.min_distance,
-                               ns=tuple(int(n) for n in a.ns.split(",")), methods=tuple(a.methods.split(",")),
+                               ns=tuple(int(n) for n in a.ns.split(",")), seeds=tuple(int(s) for s in a.seeds.split(",")),
+                               methods=tuple(a.methods.split(",")),
                                model=a.model, executions=5, workers=a.workers,
                                uniform_ns=tuple(int(n) for n in a.uniform_ns.split(",") if n),
                                range_ns=tuple(int(n) for n in a.range_ns.split(",") if n), map=a.map,
-                               separation=a.separation)
-        print(run_floor_bench(cfg, a.out, resume=a.resume))
+                               separation=a.separation, levels=a.levels, interval_levels=a.interval_levels)
+        print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
     if not a.skip_execution:  # always run afresh (one build of each roadmap)
         comparison = ExecutionComparisonConfig(map=a.map, uniform=a.uniform, uniform_n=a.uniform_n,
                                                critical_n=a.critical_n, pairs=a.pairs, min_distance=a.min_distance,

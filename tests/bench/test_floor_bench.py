@@ -8,7 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from cprm.bench.floors import FloorBenchConfig, make_planner, problems, report_file, run_floor_bench, summarise
+from cprm.bench.floors import (
+    FloorBenchConfig,
+    confidence_lines,
+    make_planner,
+    problems,
+    rates,
+    report_file,
+    run_floor_bench,
+    summarise,
+)
 from cprm.errors import CprmInputError
 from cprm.learning.model import CriticalityModel
 from cprm.learning.preset import Preset
@@ -144,6 +153,29 @@ def test_ratios_do_not_depend_on_method_order_and_say_later_when_slower() -> Non
     runs = [fake_run("critical-prm-rl", 100, 50.0, 9), fake_run("prm-rl", 100, 10.0, 9)]
     lines, _ = summarise(runs, ["critical-prm-rl", "prm-rl"])  # the learned method listed first
     assert any(line.startswith("| critical-prm-rl | 50.0 s (5.0x later than prm-rl)") for line in lines)
+
+
+def test_reports_give_times_to_the_chosen_levels() -> None:
+    """A map whose curves end below 50% is compared at lower rates: at 30%, prm-rl
+    (3 then 4 of 10) is there at its first budget and critical-prm-rl (2 then 6) a quarter
+    of the way, in log time, from 10 s to 100 s."""
+    runs = [fake_run("prm-rl", 100, 10.0, 3), fake_run("prm-rl", 200, 100.0, 4),
+            fake_run("critical-prm-rl", 100, 10.0, 2), fake_run("critical-prm-rl", 200, 100.0, 6)]
+    lines, summary = summarise(runs, ["prm-rl", "critical-prm-rl"], levels=(0.3, 0.5))
+    assert "| method | time to 30% | time to 50% |" in lines
+    assert summary["time_to"]["critical-prm-rl"] == {"0.30": pytest.approx(10 ** 1.25), "0.50": pytest.approx(10 ** 1.75)}
+    assert summary["time_to"]["prm-rl"] == {"0.30": 10.0, "0.50": None}
+    assert (f"| critical-prm-rl | {10 ** 1.25:.1f} s ({10 ** 1.25 / 10:.1f}x later than prm-rl) | "
+            f"{10 ** 1.75:.1f} s (prm-rl: not reached) |") in lines
+    assert "| method | vs | time to 30% |" in confidence_lines(runs, ["prm-rl", "critical-prm-rl"], 50, {}, (0.3,))
+    assert rates("0.3,0.4") == (0.3, 0.4)
+    with pytest.raises(ValueError):
+        rates("0.3,x")
+    for bad in ((), (0.0,), (0.5, 1.5)):
+        with pytest.raises(CprmInputError, match="levels must be success rates in"):
+            FloorBenchConfig(levels=bad)
+    with pytest.raises(CprmInputError, match="interval_levels must be"):
+        FloorBenchConfig(interval_levels=(-0.1,))
 
 
 def test_budgets_for_a_method_not_run_are_refused() -> None:

@@ -82,6 +82,11 @@ class FloorBenchConfig:
     separation: float = dataclasses.field(default_factory=lambda: critical_default("separation"))
     #: Bootstrap resamples behind the report's intervals of the time ratios (0: none).
     bootstrap: int = 2000
+    #: Success rates the report gives each method's time to (a hard map whose curves end
+    #: below 50% needs lower ones).
+    levels: tuple[float, ...] = (0.5, 0.75, 0.9)
+    #: Success rates whose time ratios get bootstrap intervals.
+    interval_levels: tuple[float, ...] = (0.75, 0.9)
 
     def __post_init__(self) -> None:
         unknown = sorted(set(self.methods) - set(METHODS))
@@ -91,6 +96,10 @@ class FloorBenchConfig:
                 or not self.seeds):
             raise CprmInputError("problems and workers must be >= 1, executions and bootstrap >= 0, and ns and seeds "
                                  "non-empty")
+        for name in ("levels", "interval_levels"):
+            values = getattr(self, name)
+            if not values or not all(isinstance(v, (int, float)) and 0 < v <= 1 for v in values):
+                raise CprmInputError(f"{name} must be success rates in (0, 1], got {values!r}", field=name)
         for name, extra, method in (("uniform_ns", self.uniform_ns, "prm-rl"),
                                     ("range_ns", self.range_ns, "prm-rl-range")):
             if extra and method not in self.methods:
@@ -124,6 +133,12 @@ class FloorBenchConfig:
     @property
     def floor_name(self) -> str:
         return floor_name(self.floor_seed, self.map)
+
+
+def rates(text: str) -> tuple[float, ...]:
+    """Comma-separated success rates, as the bench scripts' ``--levels`` take them
+    (argparse turns the ValueError of a non-number into a one-line usage error)."""
+    return tuple(float(v) for v in text.split(","))
 
 
 def critical_default(name: str) -> Any:
@@ -275,7 +290,10 @@ def cost_presets(cfg: FloorBenchConfig) -> list[str]:
     return [n for n in (*names, cfg.model) if n in preset_names()]
 
 
-def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[str], dict[str, Any]]:
+def summarise(results: list[dict[str, Any]], methods: list[str],
+              levels: tuple[float, ...] = FloorBenchConfig.levels) -> tuple[list[str], dict[str, Any]]:
+    """The report's table (success, time and cost per method and budget) and each method's
+    time to each of ``levels``, with its ratio to the uniform baselines'."""
     lines = ["| method | n | critical | r_n (m) | success | executed | mean time (s) | build (s) | predict (s) | "
              "query (s) | mean cost (m) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     curves: dict[str, list[tuple[float, float]]] = {}
@@ -301,9 +319,9 @@ def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[s
                          f"{'-' if row['executed'] is None else format(row['executed'], '.0%')} | {mean_t:.1f} | "
                          f"{build:.1f} | {predict:.1f} | {query:.2f} | "
                          f"{'-' if row['cost'] is None else format(row['cost'], '.1f')} |")
-    lines += ["", "| method | " + " | ".join(f"time to {r:.0%}" for r in (0.5, 0.75, 0.9)) + " |",
-              "|---|---|---|---|"]
-    reach = {m: {f"{r:.2f}": time_to(r, curves.get(m, [])) for r in (0.5, 0.75, 0.9)} for m in methods}
+    lines += ["", "| method | " + " | ".join(f"time to {r:.0%}" for r in levels) + " |",
+              "|---|" + "---|" * len(levels)]
+    reach = {m: {f"{r:.2f}": time_to(r, curves.get(m, [])) for r in levels} for m in methods}
     for method in methods:
         cells = []
         for key, t in reach[method].items():
@@ -318,12 +336,8 @@ def summarise(results: list[dict[str, Any]], methods: list[str]) -> tuple[list[s
     return lines, {"table": table, "time_to": reach}
 
 
-#: Success rates whose time ratios get bootstrap intervals.
-INTERVAL_LEVELS = (0.75, 0.9)
-
-
 def confidence_lines(results: list[dict[str, Any]], methods: list[str], rounds: int,
-                     summary: dict[str, Any]) -> list[str]:
+                     summary: dict[str, Any], levels: tuple[float, ...] = FloorBenchConfig.interval_levels) -> list[str]:
     """The report's intervals of the time ratios and its hard problems; both go into
     ``summary`` too (an infinite bound as ``null``). Every learned method is timed
     against each uniform baseline, and the other learned methods against
@@ -332,7 +346,7 @@ def confidence_lines(results: list[dict[str, Any]], methods: list[str], rounds: 
     pairs = [(m, u) for m in learned for u in UNIFORM if u in methods]
     if "critical-prm-rl" in methods:
         pairs += [(m, "critical-prm-rl") for m in learned if m != "critical-prm-rl"]
-    intervals = bootstrap_ratios(results, pairs, INTERVAL_LEVELS, rounds) if rounds and pairs else []
+    intervals = bootstrap_ratios(results, pairs, levels, rounds) if rounds and pairs else []
     hard = hard_problems(results, methods)
     summary["intervals"] = [{k: (v if not isinstance(v, float) or math.isfinite(v) else None)
                              for k, v in asdict(iv).items()} for iv in intervals]
@@ -438,8 +452,8 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     where = (cfg.floor_name if cfg.map is not None
              else f"{cfg.floor_name} ({PARAMS['size_min']:g} m, clutter {PARAMS['clutter']:g})")
     title = (f"{where}, {cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
-    lines, summary = summarise(results, list(cfg.methods))
-    lines += confidence_lines(results, list(cfg.methods), cfg.bootstrap, summary)
+    lines, summary = summarise(results, list(cfg.methods), cfg.levels)
+    lines += confidence_lines(results, list(cfg.methods), cfg.bootstrap, summary, cfg.interval_levels)
     cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
     sources = " and ".join([*(report_file(r, "").name for r in reuse), *(["the previous report"] if resume else [])])
     reused = f", {len(tasks) - len(todo)} runs reused from {sources}" if len(todo) < len(tasks) else ""
