@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 
-from cprm.bench.floors import FloorBenchConfig, rates, run_floor_bench
+from cprm.bench.floors import FloorBenchConfig, integers, rates, run_floor_bench, run_script
 
 
 def main() -> None:
@@ -24,8 +24,8 @@ def main() -> None:
     parser.add_argument("--floor-seed", type=int, default=2000)
     parser.add_argument("--problems", type=int, default=50)
     parser.add_argument("--min-distance", type=float, default=8.0)
-    parser.add_argument("--ns", default="100,200,300,400")
-    parser.add_argument("--seeds", default="0")
+    parser.add_argument("--ns", type=integers, default=FloorBenchConfig.ns)
+    parser.add_argument("--seeds", type=integers, default=FloorBenchConfig.seeds)
     parser.add_argument("--methods", default=",".join(FloorBenchConfig.methods),
                         help="Of prm-rl, prm-rl-range, critical-prm-rl, critical-prm-rl-sl, critical-local-prm-rl.")
     parser.add_argument("--policy", default="office-ppo")
@@ -36,8 +36,8 @@ def main() -> None:
                         help="Metres between the learned methods' critical states (0: the paper's plain draw).")
     parser.add_argument("--executions", type=int, default=5)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--uniform-ns", default="", help="Extra budgets for prm-rl only, e.g. 600,800,1200.")
-    parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
+    parser.add_argument("--uniform-ns", type=integers, default=(), help="Extra budgets for prm-rl only, e.g. 600,800,1200.")
+    parser.add_argument("--range-ns", type=integers, default=(), help="Extra budgets for prm-rl-range only.")
     parser.add_argument("--bootstrap", type=int, default=FloorBenchConfig.bootstrap,
                         help="Bootstrap resamples behind the intervals of the time ratios (0: none).")
     parser.add_argument("--levels", type=rates, default=FloorBenchConfig.levels,
@@ -47,13 +47,14 @@ def main() -> None:
     parser.add_argument("--resume", action="store_true", help="Reuse the runs of the report already at --out.")
     parser.add_argument("--reuse", default="", help="Comma-separated other reports (.json) whose matching runs count.")
     parser.add_argument("--out", default="benchmarks/results/critical-prm-rl")
-    a = parser.parse_args()
-    cfg = FloorBenchConfig(a.floor_seed, a.problems, a.min_distance, tuple(int(n) for n in a.ns.split(",")),
-                           tuple(int(s) for s in a.seeds.split(",")), tuple(a.methods.split(",")), a.policy, a.model,
-                           a.sl_model, a.executions, a.workers,
-                           tuple(int(n) for n in a.uniform_ns.split(",") if n),
-                           tuple(int(n) for n in a.range_ns.split(",") if n), lam=a.lam, separation=a.separation,
-                           bootstrap=a.bootstrap, levels=a.levels, interval_levels=a.interval_levels)
+    run_script(parser, bench)
+
+
+def bench(a: argparse.Namespace) -> None:
+    cfg = FloorBenchConfig(a.floor_seed, a.problems, a.min_distance, a.ns, a.seeds, tuple(a.methods.split(",")),
+                           a.policy, a.model, a.sl_model, a.executions, a.workers, a.uniform_ns, a.range_ns,
+                           lam=a.lam, separation=a.separation, bootstrap=a.bootstrap, levels=a.levels,
+                           interval_levels=a.interval_levels)
     print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
 
 

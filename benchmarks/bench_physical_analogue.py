@@ -24,7 +24,7 @@ from __future__ import annotations
 import argparse
 
 from cprm.bench.execution import ExecutionComparisonConfig, run_execution_comparison
-from cprm.bench.floors import FloorBenchConfig, rates, run_floor_bench
+from cprm.bench.floors import FloorBenchConfig, integers, rates, run_floor_bench, run_script
 
 
 def main() -> None:
@@ -34,10 +34,11 @@ def main() -> None:
     parser.add_argument("--problems", type=int, default=50)
     parser.add_argument("--min-distance", type=float, default=6.0)
     parser.add_argument("--methods", default="prm-rl,prm-rl-range,critical-prm-rl")
-    parser.add_argument("--ns", default="100,200,300")
-    parser.add_argument("--seeds", default="0", help="Roadmap seeds: one roadmap per method, budget and seed.")
-    parser.add_argument("--uniform-ns", default="400,600", help="Extra budgets for prm-rl only.")
-    parser.add_argument("--range-ns", default="", help="Extra budgets for prm-rl-range only.")
+    parser.add_argument("--ns", type=integers, default=(100, 200, 300))
+    parser.add_argument("--seeds", type=integers, default=(0,),
+                        help="Roadmap seeds: one roadmap per method, budget and seed.")
+    parser.add_argument("--uniform-ns", type=integers, default=(400, 600), help="Extra budgets for prm-rl only.")
+    parser.add_argument("--range-ns", type=integers, default=(), help="Extra budgets for prm-rl-range only.")
     parser.add_argument("--separation", type=float, default=FloorBenchConfig().separation,
                         help="Metres between critical states (0: the paper's plain draw).")
     parser.add_argument("--workers", type=int, default=1)
@@ -56,15 +57,15 @@ def main() -> None:
     parser.add_argument("--skip-curves", action="store_true", help="Run only the execution comparison.")
     parser.add_argument("--skip-execution", action="store_true", help="Run only the curves.")
     parser.add_argument("--out", default="benchmarks/results/physical-analogue")
-    a = parser.parse_args()
+    run_script(parser, bench)
+
+
+def bench(a: argparse.Namespace) -> None:
     if not a.skip_curves:
-        cfg = FloorBenchConfig(problems=a.problems, min_distance=a.min_distance,
-                               ns=tuple(int(n) for n in a.ns.split(",")), seeds=tuple(int(s) for s in a.seeds.split(",")),
-                               methods=tuple(a.methods.split(",")),
-                               model=a.model, executions=5, workers=a.workers,
-                               uniform_ns=tuple(int(n) for n in a.uniform_ns.split(",") if n),
-                               range_ns=tuple(int(n) for n in a.range_ns.split(",") if n), map=a.map,
-                               separation=a.separation, levels=a.levels, interval_levels=a.interval_levels)
+        cfg = FloorBenchConfig(problems=a.problems, min_distance=a.min_distance, ns=a.ns, seeds=a.seeds,
+                               methods=tuple(a.methods.split(",")), model=a.model, executions=5, workers=a.workers,
+                               uniform_ns=a.uniform_ns, range_ns=a.range_ns, map=a.map, separation=a.separation,
+                               levels=a.levels, interval_levels=a.interval_levels)
         print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
     if not a.skip_execution:  # always run afresh (one build of each roadmap)
         comparison = ExecutionComparisonConfig(map=a.map, uniform=a.uniform, uniform_n=a.uniform_n,

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import re
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -11,11 +14,13 @@ import pytest
 from cprm.bench.floors import (
     FloorBenchConfig,
     confidence_lines,
+    integers,
     make_planner,
     problems,
     rates,
     report_file,
     run_floor_bench,
+    run_script,
     summarise,
 )
 from cprm.errors import CprmInputError
@@ -193,3 +198,78 @@ def test_resume_refuses_runs_of_other_weights(tmp_path) -> None:
     report["digests"]["office-ppo"] = "0" * 64  # as if the policy had been retrained since
     (tmp_path / "b.json").write_text(json.dumps(report))
     assert "reused" not in run_floor_bench(cfg, tmp_path / "b", resume=True)
+
+
+def test_budgets_seeds_and_levels_that_would_mislead_are_refused() -> None:
+    """A repeated seed would count one roadmap twice (narrower intervals); levels equal in
+    whole percent would share one report column; a bad budget or seed would fail only
+    after the runs before it."""
+    for field, bad in (("seeds", (0, 0)), ("seeds", (-1,)), ("seeds", (0.5,)), ("ns", (0,)), ("uniform_ns", (-5,)),
+                       ("levels", (0.3, 0.3)), ("levels", (0.301, 0.304)), ("levels", (True,)),
+                       ("levels", (float("nan"),)), ("levels", 0.5)):
+        with pytest.raises(CprmInputError, match=rf"^{field} must be") as info:
+            FloorBenchConfig(**{field: bad})
+        assert info.value.field == field
+    assert FloorBenchConfig(seeds=[2, 0], ns=[100]).seeds == (2, 0)  # lists are taken as tuples
+    assert integers("100,200") == (100, 200) and integers("") == ()
+    with pytest.raises(ValueError):
+        integers("1,,2")
+
+
+def test_bench_scripts_turn_bad_input_into_one_line_naming_the_flag(capsys) -> None:
+    def job(_: argparse.Namespace) -> None:
+        FloorBenchConfig(levels=(1.5,))
+
+    with pytest.raises(SystemExit) as info:
+        run_script(argparse.ArgumentParser(prog="bench"), job, [])
+    assert info.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1].startswith("bench: error: --levels must be success rates in (0, 1]")
+
+
+def fake_report(cfg: FloorBenchConfig, runs: list) -> dict:
+    return {"config": asdict(cfg), "digests": cfg.digests(), "runs": runs}
+
+
+def test_a_report_to_reuse_that_is_broken_or_lends_nothing_is_refused_before_any_run(tmp_path) -> None:
+    cfg = FloorBenchConfig(problems=10, ns=(100,), methods=("prm-rl",), executions=0)
+    good = fake_run("prm-rl", 100, 1.0, 5)
+    cases = {"truncated.json": '{"config": {', "list.json": "[1, 2]",
+             "no-build.json": json.dumps(fake_report(cfg, [{k: v for k, v in good.items() if k != "build_s"}])),
+             "short.json": json.dumps(fake_report(cfg, [{**good, "problems": good["problems"][:3]}])),
+             "other-map.json": json.dumps(fake_report(FloorBenchConfig(problems=10, ns=(100,), methods=("prm-rl",),
+                                                                       executions=0, map="nav2_depot"), [good])),
+             "other-n.json": json.dumps(fake_report(cfg, [{**good, "n": 999}]))}
+    expect = {"truncated.json": "not a floor-bench report", "list.json": "not a floor-bench report (no list of runs)",
+              "no-build.json": "run 0 lacks build_s", "short.json": "answers 3 problems, not 10",
+              "other-map.json": "lends no runs to this report (its map is 'nav2_depot', this run's None)",
+              "other-n.json": "lends no runs to this report (none of its runs matches"}
+    for name, text in cases.items():
+        (tmp_path / name).write_text(text)
+        with pytest.raises(CprmInputError, match="^" + re.escape(f"{tmp_path / name}: ")) as info:
+            run_floor_bench(cfg, tmp_path / "out", reuse=(tmp_path / name,))
+        assert expect[name] in str(info.value) and info.value.field == "reuse"
+    with pytest.raises(CprmInputError, match="not a floor-bench report"):
+        run_floor_bench(cfg, tmp_path / "out", reuse=(tmp_path,))  # a folder
+    assert not (tmp_path / "out.json").exists()
+
+
+def test_runs_are_saved_as_they_end_so_a_crash_loses_none(tmp_path, monkeypatch) -> None:
+    import cprm.bench.floors as floors
+
+    calls = []
+
+    def crash_on_second(method: str, n: int, seed: int, args: dict) -> dict:
+        calls.append((method, n, seed))
+        if len(calls) == 2:
+            raise RuntimeError("the machine went away")
+        return {**fake_run(method, n, 1.0, 5), "seed": seed}
+
+    monkeypatch.setattr(floors, "run_one", crash_on_second)
+    cfg = FloorBenchConfig(problems=10, ns=(100,), seeds=(0, 1), methods=("prm-rl",), executions=0, bootstrap=0)
+    with pytest.raises(RuntimeError):
+        run_floor_bench(cfg, tmp_path / "b")
+    saved = json.loads((tmp_path / "b.json").read_text())["runs"]
+    assert [(r["method"], r["n"], r["seed"]) for r in saved] == [("prm-rl", 100, 0)]
+    calls.clear()
+    text = run_floor_bench(cfg, tmp_path / "b", resume=True)
+    assert calls == [("prm-rl", 100, 1)] and "1 runs reused from the previous report" in text

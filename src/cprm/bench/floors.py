@@ -31,10 +31,12 @@ office`` a small one.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -89,6 +91,11 @@ class FloorBenchConfig:
     interval_levels: tuple[float, ...] = (0.75, 0.9)
 
     def __post_init__(self) -> None:
+        for name in ("ns", "seeds", "methods", "uniform_ns", "range_ns", "levels", "interval_levels"):
+            values = getattr(self, name)
+            if not isinstance(values, (tuple, list)):
+                raise CprmInputError(f"{name} must be a sequence, got {values!r}", field=name)
+            setattr(self, name, tuple(values))
         unknown = sorted(set(self.methods) - set(METHODS))
         if unknown:
             raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
@@ -96,10 +103,20 @@ class FloorBenchConfig:
                 or not self.seeds):
             raise CprmInputError("problems and workers must be >= 1, executions and bootstrap >= 0, and ns and seeds "
                                  "non-empty")
+        for name in ("ns", "uniform_ns", "range_ns"):
+            values = getattr(self, name)
+            if not all(_integer(v) and v >= 1 for v in values):
+                raise CprmInputError(f"{name} must be node budgets (integers >= 1), got {values!r}", field=name)
+        if not all(_integer(v) and v >= 0 for v in self.seeds) or len(set(self.seeds)) < len(self.seeds):
+            # a repeated seed would count one roadmap twice and narrow the intervals
+            raise CprmInputError(f"seeds must be distinct integers >= 0, got {self.seeds!r}", field="seeds")
         for name in ("levels", "interval_levels"):
             values = getattr(self, name)
-            if not values or not all(isinstance(v, (int, float)) and 0 < v <= 1 for v in values):
-                raise CprmInputError(f"{name} must be success rates in (0, 1], got {values!r}", field=name)
+            if (not values or not all(_number(v) and 0 < v <= 1 for v in values)
+                    or len({round(100 * v) for v in values}) < len(values)):
+                # the report names each level in whole percent, so two must differ there
+                raise CprmInputError(f"{name} must be success rates in (0, 1], distinct in whole percent, got "
+                                     f"{values!r}", field=name)
         for name, extra, method in (("uniform_ns", self.uniform_ns, "prm-rl"),
                                     ("range_ns", self.range_ns, "prm-rl-range")):
             if extra and method not in self.methods:
@@ -139,6 +156,35 @@ def rates(text: str) -> tuple[float, ...]:
     """Comma-separated success rates, as the bench scripts' ``--levels`` take them
     (argparse turns the ValueError of a non-number into a one-line usage error)."""
     return tuple(float(v) for v in text.split(","))
+
+
+def integers(text: str) -> tuple[int, ...]:
+    """Comma-separated integers (budgets, seeds) for the bench scripts; ``""`` is none
+    (argparse turns the ValueError of a non-integer into a one-line usage error)."""
+    return tuple(int(v) for v in text.split(",")) if text else ()
+
+
+def run_script(parser: argparse.ArgumentParser, job: Callable[[argparse.Namespace], None],
+               argv: list[str] | None = None) -> None:
+    """Run a bench script's ``job`` on ``argv`` (default: the command line): bad input ends
+    as one line on stderr and exit status 2, as in argparse's own errors, its config
+    field named as the flag the user typed (``--levels``, not ``levels``)."""
+    args = parser.parse_args(argv)
+    try:
+        job(args)
+    except CprmInputError as exc:
+        message = str(exc)
+        if exc.field and message.startswith(exc.field):
+            message = "--" + exc.field.replace("_", "-") + message[len(exc.field):]
+        parser.exit(2, f"{parser.prog}: error: {message}\n")
+
+
+def _integer(v: Any) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def critical_default(name: str) -> Any:
@@ -398,6 +444,31 @@ def run_fields(method: str) -> tuple[str, ...]:
     return RUN_FIELDS if field is None else (*RUN_FIELDS, field, "lam", "separation")
 
 
+#: What each run of a report holds, and each of its problems (:func:`run_one`).
+RUN_KEYS = ("method", "n", "seed", "build_s", "link_radius", "critical", "predict_s", "problems")
+PROBLEM_KEYS = ("success", "cost", "query_s", "executed")
+
+
+def _read_report(path: Path) -> dict[str, Any]:
+    """An earlier report's JSON, refused in one line, naming the file, unless it holds
+    runs of this bench's shape (so a bad report fails before hours of new runs, not
+    after them)."""
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CprmInputError(f"{path}: not a floor-bench report ({exc})", field="reuse") from None
+    if not isinstance(old, dict) or not isinstance(old.get("runs", []), list):
+        raise CprmInputError(f"{path}: not a floor-bench report (no list of runs)", field="reuse")
+    for k, r in enumerate(old.get("runs", [])):
+        missing = [key for key in RUN_KEYS if not isinstance(r, dict) or key not in r]
+        if not missing and not (isinstance(r["problems"], list)
+                                and all(isinstance(p, dict) and set(PROBLEM_KEYS) <= p.keys() for p in r["problems"])):
+            missing = [f"problems[].{key}" for key in PROBLEM_KEYS]
+        if missing:
+            raise CprmInputError(f"{path}: run {k} lacks {', '.join(missing)}", field="reuse")
+    return old
+
+
 def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str]) -> dict[tuple[str, int, int], dict[str, Any]]:
     """Runs of an earlier report at ``path`` whose method depends only on fields and
     weights it shares with ``spec`` (a report from before digests were recorded is
@@ -405,16 +476,30 @@ def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str]) -> dict
     one from before ``separation``, plain draws: :data:`LEGACY`)."""
     if not path.exists():
         return {}
-    old = json.loads(path.read_text())
+    old = _read_report(path)
     config, old_digests = old.get("config", {}), old.get("digests", {})
 
     def same(method: str) -> bool:
         field = model_field(method)
         weights = [spec["policy"]] + ([spec[field]] if field else [])
-        return (all(config.get(k, LEGACY.get(k)) == spec[k] for k in run_fields(method))
+        return (method in METHODS and all(config.get(k, LEGACY.get(k)) == spec[k] for k in run_fields(method))
                 and all(old_digests.get(w, digests.get(w)) == digests.get(w) for w in weights))
 
-    return {(r["method"], r["n"], r["seed"]): r for r in old.get("runs", []) if same(r["method"])}
+    runs = {(r["method"], r["n"], r["seed"]): r for r in old.get("runs", []) if same(r["method"])}
+    for (method, n, seed), r in runs.items():
+        if len(r["problems"]) != spec["problems"]:
+            raise CprmInputError(f"{path}: run {method} n={n} seed={seed} answers {len(r['problems'])} problems, "
+                                 f"not {spec['problems']}", field="reuse")
+    return runs
+
+
+def _why_none_lent(path: Path, spec: dict[str, Any]) -> str:
+    """What keeps a report that lends no run apart from this one, for its error."""
+    config = json.loads(path.read_text()).get("config", {})
+    for key in RUN_FIELDS:
+        if config.get(key, LEGACY.get(key)) != spec[key]:
+            return f"its {key} is {config.get(key)!r}, this run's {spec[key]!r}"
+    return "none of its runs matches this run's methods, budgets, seeds, models or weights"
 
 
 def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False,
@@ -422,7 +507,8 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     """Run the comparison, write ``out`` + ``.txt``/``.json``/``.png``; return the report text.
     ``resume`` reuses the runs of an earlier report there made with the same floor,
     problems and models, and runs only the missing (method, n, seed); ``reuse`` names
-    other reports (``.json``) whose runs count by the same rule (``out``'s win)."""
+    other reports (``.json``) whose runs count by the same rule (``out``'s win). Each
+    run is saved to ``out.json`` as it ends, so ``resume`` picks up after a crash."""
     spec = asdict(cfg)
     path = Path(out)
     extra = {"prm-rl": cfg.uniform_ns, "prm-rl-range": cfg.range_ns}
@@ -430,23 +516,39 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     tasks = [(m, n, s) for m in cfg.methods for n in budgets[m] for s in cfg.seeds]
     digests = cfg.digests()
     done: dict[tuple[str, int, int], dict[str, Any]] = {}
-    for other in reuse:
-        if not Path(other).exists():
+    lent: list[Path] = []
+    for other in map(Path, reuse):
+        if not other.exists():
             raise CprmInputError(f"{other}: no such report to reuse runs from", field="reuse")
-        done.update(_reusable(Path(other), spec, digests))
+        runs = {k: r for k, r in _reusable(other, spec, digests).items() if k in tasks}
+        if not runs:
+            raise CprmInputError(f"{other}: lends no runs to this report ({_why_none_lent(other, spec)})",
+                                 field="reuse")
+        done.update(runs)
+        lent.append(other)
     if resume:
         done.update(_reusable(report_file(path, ".json"), spec, digests))
     todo = [t for t in tasks if t not in done]
+    reused_count = len(tasks) - len(todo)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def keep(run: dict[str, Any]) -> None:
+        done[(run["method"], run["n"], run["seed"])] = run
+        partial = {"config": spec, "digests": digests, "runs": [done[t] for t in tasks if t in done]}
+        report_file(path, ".json").write_text(json.dumps(partial, indent=1) + "\n")
+
     t0 = time.perf_counter()
     if cfg.workers == 1 or len(todo) <= 1:
-        fresh = [run_one(m, n, s, spec) for m, n, s in todo]
+        for m, n, s in todo:
+            keep(run_one(m, n, s, spec))
     else:
         import multiprocessing as mp
+        from concurrent.futures import as_completed
 
         with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=mp.get_context("spawn")) as pool:
-            fresh = list(pool.map(run_one, *zip(*todo), [spec] * len(todo)))
+            for future in as_completed([pool.submit(run_one, m, n, s, spec) for m, n, s in todo]):
+                keep(future.result())
     wall = time.perf_counter() - t0
-    done.update({(r["method"], r["n"], r["seed"]): r for r in fresh})
     results = [done[t] for t in tasks]
     seeds = ",".join(map(str, cfg.seeds))
     where = (cfg.floor_name if cfg.map is not None
@@ -455,8 +557,8 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     lines, summary = summarise(results, list(cfg.methods), cfg.levels)
     lines += confidence_lines(results, list(cfg.methods), cfg.bootstrap, summary, cfg.interval_levels)
     cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
-    sources = " and ".join([*(report_file(r, "").name for r in reuse), *(["the previous report"] if resume else [])])
-    reused = f", {len(tasks) - len(todo)} runs reused from {sources}" if len(todo) < len(tasks) else ""
+    sources = " and ".join([*(report_file(r, "").name for r in lent), *(["the previous report"] if resume else [])])
+    reused = f", {reused_count} runs reused from {sources}" if reused_count else ""
     models = f"models {' / '.join(cfg.models)}" if cfg.models else "no model"
     if cfg.lam is not None and cfg.models:
         models += f" at λ = {cfg.lam:g}"
@@ -465,7 +567,6 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     text = "\n".join([f"Critical PRM-RL bench: {title}; {models}; "
                       f"paths executed {cfg.executions}x; {wall:.0f} s wall on {cfg.workers} worker(s){reused}", "",
                       *lines, "", *cost]) + "\n"
-    path.parent.mkdir(parents=True, exist_ok=True)
     report_file(path, ".txt").write_text(text)
     report = {"config": spec, "digests": digests, "runs": results, **summary}
     report_file(path, ".json").write_text(json.dumps(report, indent=1) + "\n")
