@@ -36,7 +36,9 @@ MODEL_VERSION = 2
 PREDICT_CHUNK = 65_536
 #: Values the largest layer output of one torch network call may hold (4 GiB as float32):
 #: a floor network's first feature map holds up to 138k values a state, so 65,536 states
-#: at once would need tens of gigabytes. Every batch the benchmarks make stays whole.
+#: at once would need tens of gigabytes. A layer's input and output are alive together
+#: (ReLU is not in place), so a call's peak is about twice this; the 80² network's dense
+#: map of a floor peaks at 10 GB RSS. Every batch the benchmarks make stays whole.
 PREDICT_ACTIVATIONS = 1 << 30
 
 
