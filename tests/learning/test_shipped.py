@@ -118,16 +118,19 @@ def test_shipped_rod_models_rank_held_out_rod_poses(name: str, rod_worlds: list)
 @pytest.fixture(scope="module")
 def fresh_floors(tmp_path_factory: pytest.TempPathFactory):
     """Freshly labelled floors of the floor models' training distribution (seed 7), one
-    set per local planner, labelled once for every model that uses it."""
-    made: dict[tuple[str, int], list] = {}
+    set per floor parameters, local planner, policy and size, labelled once for every
+    model that uses it."""
+    made: dict[tuple[str, str, str, int], list] = {}
 
-    def get(params: dict, planner: str, n: int) -> list:
-        if (planner, n) not in made:
+    def get(params: dict, planner: str, policy: str, n: int) -> list:
+        key = (repr(sorted(params.items())), planner, policy, n)
+        if key not in made:
             out = tmp_path_factory.mktemp(f"floors-{planner}") / "data"
-            job = LabelJob(family="office", params=params, worlds=2, n=n, seed=7, shard_size=1, local_planner=planner)
+            job = LabelJob(family="office", params=params, worlds=2, n=n, seed=7, shard_size=1, local_planner=planner,
+                           policy=policy)
             run_label_job(job, out, workers=1, progress=False)
-            made[planner, n] = held_out_worlds(out)
-        return made[planner, n]
+            made[key] = held_out_worlds(out)
+        return made[key]
 
     return get
 
@@ -136,6 +139,7 @@ def fresh_floors(tmp_path_factory: pytest.TempPathFactory):
                                                              ("office-prmrl-compact", 0.2, "policy", 60),
                                                              ("office-prmrl-physical", 0.1, "policy", 60),
                                                              ("office-prmrl-physical-compact", 0.2, "policy", 60),
+                                                             ("office-prmrl-near-compact", 0.2, "policy", 60),
                                                              ("office-prmrl-sl", 0.2, "straight", 200)])
 def test_shipped_floor_models_rank_held_out_floor_states(name: str, cell: float, planner: str, n: int,
                                                          fresh_floors) -> None:
@@ -144,13 +148,14 @@ def test_shipped_floor_models_rank_held_out_floor_states(name: str, cell: float,
     rollouts short). Most roadmap nodes carry some betweenness (77% on the policy
     labels), so AUC and Spearman ρ are the sharp tests: on their held-out sets of `cprm
     train-default` the models score AUC 0.90 (the appendix's network), 0.87 (compact),
-    0.88 (both physical ones) and 0.81 (SL), ρ 0.69, 0.65, 0.61 and 0.55 (physical) and
-    0.59, against about 0.5 and 0 for a random ranking."""
+    0.88 (both physical ones), 0.86 (near: labels of office-ppo-geodesic-near, scored on
+    floors that policy labels) and 0.81 (SL), ρ 0.69, 0.65, 0.61 and 0.55 (physical),
+    0.62 and 0.59, against about 0.5 and 0 for a random ranking."""
     model = load_model(name)
     assert model.spec.cell_size == cell and model.preset.dataset.local_planner == planner
     d = model.preset.dataset
     assert d.family == "office"
-    worlds = fresh_floors(d.params, planner, n)
+    worlds = fresh_floors(d.params, planner, d.policy, n)
     ours, nearest, rand = evaluate(model, worlds)
     assert ours.auc > max(rand.auc, nearest.auc) + 0.1
     assert ours.spearman > max(rand.spearman, nearest.spearman) + 0.2
