@@ -31,10 +31,12 @@ def source_digest() -> str:
     return digest.hexdigest()[:16]
 
 
-def git_state() -> dict[str, Any]:
-    """The git commit of the checkout cprm runs from and whether it has changes (both
-    ``None`` when cprm is not run from a git checkout)."""
-    root = Path(__file__).resolve().parents[2]
+def git_state(root: Path | None = None) -> dict[str, Any]:
+    """The git commit of the checkout cprm runs from (or of ``root``) and whether it has
+    changes (both ``None`` outside a git checkout). A file git neither tracks nor
+    ignores counts as a change: a new preset or module not yet committed is part of
+    what ran."""
+    root = Path(__file__).resolve().parents[2] if root is None else root
 
     def git(*args: str) -> str | None:
         try:
@@ -44,7 +46,7 @@ def git_state() -> dict[str, Any]:
         return out.stdout.strip() if out.returncode == 0 else None
 
     commit = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no") if commit else None
+    status = git("status", "--porcelain") if commit else None
     return {"commit": commit, "dirty": None if status is None else bool(status)}
 
 
