@@ -20,10 +20,12 @@ def test_provenance_keeps_the_code_state_captured_at_the_start(monkeypatch: pyte
 
 
 @pytest.mark.skipif(shutil.which("git") is None, reason="needs git")
-def test_git_state_counts_untracked_files_but_not_ignored_ones(tmp_path: Path) -> None:
+def test_git_state_counts_untracked_files_but_not_ignored_ones(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("GIT_CEILING_DIRECTORIES", str(tmp_path.parent))  # a repository above tmp_path is not ours
+
     def git(*args: str) -> None:
-        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path, check=True,
-                       capture_output=True)
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false", *args],
+                       cwd=tmp_path, check=True, capture_output=True)
 
     assert prov.git_state(tmp_path) == {"commit": None, "dirty": None}
     git("init", "-q")

@@ -7,6 +7,7 @@ import json
 import math
 import re
 from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,8 +48,11 @@ def test_problems_are_far_apart_and_repeatable():
 def test_bad_config_is_refused():
     with pytest.raises(CprmInputError, match="unknown method 'rrt'"):
         FloorBenchConfig(methods=("rrt",))
-    with pytest.raises(CprmInputError, match="executions and bootstrap >= 0"):
-        FloorBenchConfig(bootstrap=-1)
+    for field, bad in (("bootstrap", -1), ("problems", None), ("problems", 2.5), ("executions", "3"),
+                       ("workers", 0), ("ns", ()), ("methods", ("prm-rl", "prm-rl")), ("methods", ())):
+        with pytest.raises(CprmInputError, match=rf"^{field} must") as info:
+            FloorBenchConfig(**{field: bad})
+        assert info.value.field == field
     with pytest.raises(CprmInputError, match="method critical-prm-rl needs a criticality model"):
         make_planner("critical-prm-rl", None, None, None, 100, 0)
 
@@ -177,7 +181,7 @@ def test_reports_give_times_to_the_chosen_levels() -> None:
     with pytest.raises(ValueError):
         rates("0.3,x")
     for bad in ((), (0.0,), (0.5, 1.5)):
-        with pytest.raises(CprmInputError, match="levels must be success rates in"):
+        with pytest.raises(CprmInputError, match="levels must be distinct success rates in"):
             FloorBenchConfig(levels=bad)
     with pytest.raises(CprmInputError, match="interval_levels must be"):
         FloorBenchConfig(interval_levels=(-0.1,))
@@ -205,7 +209,7 @@ def test_budgets_seeds_and_levels_that_would_mislead_are_refused() -> None:
     whole percent would share one report column; a bad budget or seed would fail only
     after the runs before it."""
     for field, bad in (("seeds", (0, 0)), ("seeds", (-1,)), ("seeds", (0.5,)), ("ns", (0,)), ("uniform_ns", (-5,)),
-                       ("levels", (0.3, 0.3)), ("levels", (0.301, 0.304)), ("levels", (True,)),
+                       ("levels", (0.3, 0.3)), ("levels", (0.301, 0.304)), ("levels", (0.29, 0.295)), ("levels", (True,)),
                        ("levels", (float("nan"),)), ("levels", 0.5)):
         with pytest.raises(CprmInputError, match=rf"^{field} must be") as info:
             FloorBenchConfig(**{field: bad})
@@ -223,7 +227,7 @@ def test_bench_scripts_turn_bad_input_into_one_line_naming_the_flag(capsys) -> N
     with pytest.raises(SystemExit) as info:
         run_script(argparse.ArgumentParser(prog="bench"), job, [])
     assert info.value.code == 2
-    assert capsys.readouterr().err.splitlines()[-1].startswith("bench: error: --levels must be success rates in (0, 1]")
+    assert capsys.readouterr().err.splitlines()[-1].startswith("bench: error: --levels must be distinct success rates")
 
 
 def fake_report(cfg: FloorBenchConfig, runs: list) -> dict:
@@ -238,11 +242,15 @@ def test_a_report_to_reuse_that_is_broken_or_lends_nothing_is_refused_before_any
              "short.json": json.dumps(fake_report(cfg, [{**good, "problems": good["problems"][:3]}])),
              "other-map.json": json.dumps(fake_report(FloorBenchConfig(problems=10, ns=(100,), methods=("prm-rl",),
                                                                        executions=0, map="nav2_depot"), [good])),
-             "other-n.json": json.dumps(fake_report(cfg, [{**good, "n": 999}]))}
+             "other-n.json": json.dumps(fake_report(cfg, [{**good, "n": 999}])),
+             "bad-method.json": json.dumps(fake_report(cfg, [{**good, "method": 5}])),
+             "bad-config.json": json.dumps({**fake_report(cfg, [good]), "config": None})}
     expect = {"truncated.json": "not a floor-bench report", "list.json": "not a floor-bench report (no list of runs)",
               "no-build.json": "run 0 lacks build_s", "short.json": "answers 3 problems, not 10",
               "other-map.json": "lends no runs to this report (its map is 'nav2_depot', this run's None)",
-              "other-n.json": "lends no runs to this report (none of its runs matches"}
+              "other-n.json": "lends no runs to this report (none of its runs matches",
+              "bad-method.json": "run 0 needs a method name and integer n and seed, got 5, 100, 0",
+              "bad-config.json": "not a floor-bench report (config is not a table)"}
     for name, text in cases.items():
         (tmp_path / name).write_text(text)
         with pytest.raises(CprmInputError, match="^" + re.escape(f"{tmp_path / name}: ")) as info:
@@ -273,3 +281,42 @@ def test_runs_are_saved_as_they_end_so_a_crash_loses_none(tmp_path, monkeypatch)
     calls.clear()
     text = run_floor_bench(cfg, tmp_path / "b", resume=True)
     assert calls == [("prm-rl", 100, 1)] and "1 runs reused from the previous report" in text
+
+
+def _fail_seed_one(method: str, n: int, seed: int, args: dict) -> dict:
+    """A run that fails for seed 1 and otherwise ends after a pause, leaving a mark in
+    ``$CPRM_TEST_MARKS`` (module level, so that a spawned worker can import it)."""
+    import os
+    import time
+
+    if seed == 1:
+        raise RuntimeError("the machine went away")
+    time.sleep(0.3)
+    Path(os.environ["CPRM_TEST_MARKS"], str(seed)).touch()
+    return {**fake_run(method, n, 1.0, 10), "seed": seed}
+
+
+def test_a_failed_run_among_parallel_ones_keeps_the_others_that_ended(tmp_path, monkeypatch) -> None:
+    """With two workers, every run that ends (the one under way beside the failed one,
+    and any the pool had already queued) is saved, and the error reaches the caller."""
+    import cprm.bench.floors as floors
+
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    monkeypatch.setenv("CPRM_TEST_MARKS", str(marks))
+    monkeypatch.setattr(floors, "run_one", _fail_seed_one)
+    cfg = FloorBenchConfig(problems=10, ns=(100,), seeds=(0, 1, 2, 3, 4, 5), methods=("prm-rl",), executions=0,
+                           bootstrap=0, workers=2)
+    with pytest.raises(RuntimeError, match="the machine went away"):
+        run_floor_bench(cfg, tmp_path / "b")
+    saved = {r["seed"] for r in json.loads((tmp_path / "b.json").read_text())["runs"]}
+    assert saved == {int(p.name) for p in marks.iterdir()} and 0 in saved and 1 not in saved
+    assert not list(tmp_path.glob("*.partial"))
+
+
+def test_a_resume_report_that_is_broken_is_refused_naming_resume(tmp_path) -> None:
+    cfg = FloorBenchConfig(problems=10, ns=(100,), methods=("prm-rl",), executions=0)
+    (tmp_path / "b.json").write_text('{"runs": [')
+    with pytest.raises(CprmInputError, match="not a floor-bench report") as info:
+        run_floor_bench(cfg, tmp_path / "b", resume=True)
+    assert info.value.field == "resume"

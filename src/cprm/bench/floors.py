@@ -35,6 +35,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -99,10 +100,16 @@ class FloorBenchConfig:
         unknown = sorted(set(self.methods) - set(METHODS))
         if unknown:
             raise CprmInputError(f"unknown method {unknown[0]!r}; methods: {', '.join(METHODS)}", field="methods")
-        if (self.problems < 1 or self.executions < 0 or self.workers < 1 or self.bootstrap < 0 or not self.ns
-                or not self.seeds):
-            raise CprmInputError("problems and workers must be >= 1, executions and bootstrap >= 0, and ns and seeds "
-                                 "non-empty")
+        if not self.methods or len(set(self.methods)) < len(self.methods):
+            # a repeated method would run and report every one of its runs twice
+            raise CprmInputError(f"methods must be distinct and at least one, got {self.methods!r}", field="methods")
+        for name, least in (("problems", 1), ("workers", 1), ("executions", 0), ("bootstrap", 0)):
+            value = getattr(self, name)
+            if not _integer(value) or value < least:
+                raise CprmInputError(f"{name} must be an integer >= {least}, got {value!r}", field=name)
+        for name in ("ns", "seeds"):
+            if not getattr(self, name):
+                raise CprmInputError(f"{name} must not be empty", field=name)
         for name in ("ns", "uniform_ns", "range_ns"):
             values = getattr(self, name)
             if not all(_integer(v) and v >= 1 for v in values):
@@ -112,10 +119,11 @@ class FloorBenchConfig:
             raise CprmInputError(f"seeds must be distinct integers >= 0, got {self.seeds!r}", field="seeds")
         for name in ("levels", "interval_levels"):
             values = getattr(self, name)
-            if (not values or not all(_number(v) and 0 < v <= 1 for v in values)
+            if (not values or not all(_number(v) and 0 < v <= 1 and abs(100 * v - round(100 * v)) < 1e-6
+                                          for v in values)
                     or len({round(100 * v) for v in values}) < len(values)):
-                # the report names each level in whole percent, so two must differ there
-                raise CprmInputError(f"{name} must be success rates in (0, 1], distinct in whole percent, got "
+                # the report names and keys each level in whole percent, so each must be one
+                raise CprmInputError(f"{name} must be distinct success rates in (0, 1] in whole percent, got "
                                      f"{values!r}", field=name)
         for name, extra, method in (("uniform_ns", self.uniform_ns, "prm-rl"),
                                     ("range_ns", self.range_ns, "prm-rl-range")):
@@ -449,57 +457,75 @@ RUN_KEYS = ("method", "n", "seed", "build_s", "link_radius", "critical", "predic
 PROBLEM_KEYS = ("success", "cost", "query_s", "executed")
 
 
-def _read_report(path: Path) -> dict[str, Any]:
-    """An earlier report's JSON, refused in one line, naming the file, unless it holds
-    runs of this bench's shape (so a bad report fails before hours of new runs, not
-    after them)."""
+def _read_report(path: Path, field: str = "reuse") -> dict[str, Any]:
+    """An earlier report's JSON, refused in one line, naming the file (and ``field``, the
+    option that named it), unless it holds runs of this bench's shape (so a bad report
+    fails before hours of new runs, not after them)."""
     try:
         old = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CprmInputError(f"{path}: not a floor-bench report ({exc})", field="reuse") from None
+        raise CprmInputError(f"{path}: not a floor-bench report ({exc})", field=field) from None
     if not isinstance(old, dict) or not isinstance(old.get("runs", []), list):
-        raise CprmInputError(f"{path}: not a floor-bench report (no list of runs)", field="reuse")
+        raise CprmInputError(f"{path}: not a floor-bench report (no list of runs)", field=field)
+    for key in ("config", "digests"):
+        if not isinstance(old.get(key, {}), dict):
+            raise CprmInputError(f"{path}: not a floor-bench report ({key} is not a table)", field=field)
     for k, r in enumerate(old.get("runs", [])):
         missing = [key for key in RUN_KEYS if not isinstance(r, dict) or key not in r]
         if not missing and not (isinstance(r["problems"], list)
                                 and all(isinstance(p, dict) and set(PROBLEM_KEYS) <= p.keys() for p in r["problems"])):
             missing = [f"problems[].{key}" for key in PROBLEM_KEYS]
         if missing:
-            raise CprmInputError(f"{path}: run {k} lacks {', '.join(missing)}", field="reuse")
+            raise CprmInputError(f"{path}: run {k} lacks {', '.join(missing)}", field=field)
+        if not (isinstance(r["method"], str) and _integer(r["n"]) and _integer(r["seed"])):
+            raise CprmInputError(f"{path}: run {k} needs a method name and integer n and seed, got "
+                                 f"{r['method']!r}, {r['n']!r}, {r['seed']!r}", field=field)
     return old
 
 
-def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str]) -> dict[tuple[str, int, int], dict[str, Any]]:
+def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str],
+              field: str = "reuse") -> dict[tuple[str, int, int], dict[str, Any]]:
     """Runs of an earlier report at ``path`` whose method depends only on fields and
     weights it shares with ``spec`` (a report from before digests were recorded is
     matched by names; one from before ``lam`` was a field ran each model's preset λ, and
     one from before ``separation``, plain draws: :data:`LEGACY`)."""
     if not path.exists():
         return {}
-    old = _read_report(path)
+    old = _read_report(path, field)
     config, old_digests = old.get("config", {}), old.get("digests", {})
 
     def same(method: str) -> bool:
-        field = model_field(method)
-        weights = [spec["policy"]] + ([spec[field]] if field else [])
-        return (method in METHODS and all(config.get(k, LEGACY.get(k)) == spec[k] for k in run_fields(method))
+        if method not in METHODS:
+            return False
+        model = model_field(method)
+        weights = [spec["policy"]] + ([spec[model]] if model else [])
+        return (all(config.get(k, LEGACY.get(k)) == spec[k] for k in run_fields(method))
                 and all(old_digests.get(w, digests.get(w)) == digests.get(w) for w in weights))
 
     runs = {(r["method"], r["n"], r["seed"]): r for r in old.get("runs", []) if same(r["method"])}
     for (method, n, seed), r in runs.items():
         if len(r["problems"]) != spec["problems"]:
             raise CprmInputError(f"{path}: run {method} n={n} seed={seed} answers {len(r['problems'])} problems, "
-                                 f"not {spec['problems']}", field="reuse")
+                                 f"not {spec['problems']}", field=field)
     return runs
 
 
 def _why_none_lent(path: Path, spec: dict[str, Any]) -> str:
     """What keeps a report that lends no run apart from this one, for its error."""
-    config = json.loads(path.read_text()).get("config", {})
-    for key in RUN_FIELDS:
+    config = _read_report(path).get("config", {})
+    fields = dict.fromkeys(k for m in spec["methods"] for k in run_fields(m))  # in order, once each
+    for key in fields:
         if config.get(key, LEGACY.get(key)) != spec[key]:
             return f"its {key} is {config.get(key)!r}, this run's {spec[key]!r}"
     return "none of its runs matches this run's methods, budgets, seeds, models or weights"
+
+
+def _replace(path: Path, text: str) -> None:
+    """Write ``path`` whole or not at all: a bench killed while saving keeps its last
+    report, which ``--resume`` can read."""
+    partial = path.with_name(path.name + ".partial")
+    partial.write_text(text)
+    os.replace(partial, path)
 
 
 def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False,
@@ -527,7 +553,7 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
         done.update(runs)
         lent.append(other)
     if resume:
-        done.update(_reusable(report_file(path, ".json"), spec, digests))
+        done.update(_reusable(report_file(path, ".json"), spec, digests, field="resume"))
     todo = [t for t in tasks if t not in done]
     reused_count = len(tasks) - len(todo)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -535,7 +561,7 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     def keep(run: dict[str, Any]) -> None:
         done[(run["method"], run["n"], run["seed"])] = run
         partial = {"config": spec, "digests": digests, "runs": [done[t] for t in tasks if t in done]}
-        report_file(path, ".json").write_text(json.dumps(partial, indent=1) + "\n")
+        _replace(report_file(path, ".json"), json.dumps(partial, indent=1) + "\n")
 
     t0 = time.perf_counter()
     if cfg.workers == 1 or len(todo) <= 1:
@@ -545,9 +571,21 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
         import multiprocessing as mp
         from concurrent.futures import as_completed
 
+        failure: BaseException | None = None
         with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=mp.get_context("spawn")) as pool:
-            for future in as_completed([pool.submit(run_one, m, n, s, spec) for m, n, s in todo]):
-                keep(future.result())
+            futures = [pool.submit(run_one, m, n, s, spec) for m, n, s in todo]
+            for future in as_completed(futures):
+                if future.cancelled():
+                    continue
+                if future.exception() is None:
+                    keep(future.result())
+                elif failure is None:
+                    # the runs under way or already queued finish and are saved; the rest never start
+                    failure = future.exception()
+                    for queued in futures:
+                        queued.cancel()
+        if failure is not None:
+            raise failure
     wall = time.perf_counter() - t0
     results = [done[t] for t in tasks]
     seeds = ",".join(map(str, cfg.seeds))
@@ -569,6 +607,6 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
                       *lines, "", *cost]) + "\n"
     report_file(path, ".txt").write_text(text)
     report = {"config": spec, "digests": digests, "runs": results, **summary}
-    report_file(path, ".json").write_text(json.dumps(report, indent=1) + "\n")
+    _replace(report_file(path, ".json"), json.dumps(report, indent=1) + "\n")
     plot(report_file(path, ".png"), summary["table"], list(cfg.methods), title)
     return text
