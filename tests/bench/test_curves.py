@@ -1,5 +1,5 @@
 """Success curves of the floor bench: time to a rate, bootstrap intervals of time
-ratios, and the problems that cap every curve."""
+ratios, the problems that cap every curve, and costs on the problems both solve."""
 
 from __future__ import annotations
 
@@ -12,13 +12,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cprm.bench.curves import bootstrap_ratios, budgets, hard_problems, interval_lines, time_to
+from cprm.bench.curves import bootstrap_ratios, budgets, hard_problems, interval_lines, paired_cost_lines, time_to
 from cprm.bench.floors import confidence_lines
 
 
 def run(method: str, n: int, seed: int, build_s: float, solved: list[bool], query_s: float = 0.0) -> dict:
     return {"method": method, "n": n, "seed": seed, "build_s": build_s,
-            "problems": [{"success": s, "query_s": query_s} for s in solved]}
+            "problems": [{"success": s, "query_s": query_s, "cost": 1.0 if s else None} for s in solved]}
 
 
 def test_time_to_interpolates_on_log_time():
@@ -111,8 +111,29 @@ def test_the_sl_ablation_is_timed_against_critical_prm_rl_too():
     runs = [run(m, 100, 0, t, [True] * 4) for m, t in (("prm-rl", 8.0), ("critical-prm-rl", 1.0),
                                                        ("critical-prm-rl-sl", 2.0))]
     lines = confidence_lines(runs, ["prm-rl", "critical-prm-rl", "critical-prm-rl-sl"], 20, {})
-    rows = [line.split(" | ")[:2] for line in lines if line.startswith("| critical")]
+    costs = lines.index("Path cost on the problems both methods solve (same problem, budget and roadmap seed):")
+    rows = [line.split(" | ")[:2] for line in lines[:costs] if line.startswith("| critical")]
+    assert [line.split(" | ")[:2] for line in lines[costs:] if line.startswith("| critical")] == rows  # the same pairs
     assert rows == [["| critical-prm-rl", "prm-rl"], ["| critical-prm-rl-sl", "prm-rl"],
                     ["| critical-prm-rl-sl", "critical-prm-rl"]]
     assert any(line.startswith("| critical-prm-rl-sl | critical-prm-rl | 0.5x [0.5x, 0.5x], sooner 0%")
                for line in lines)
+
+
+def costed(method: str, n: int, seed: int, costs: list[float | None]) -> dict:
+    return {"method": method, "n": n, "seed": seed,
+            "problems": [{"success": c is not None, "cost": c} for c in costs]}
+
+
+def test_path_costs_are_compared_only_where_both_methods_solve_the_same_problem():
+    """A problem one method alone solves (here a long one, 40 m) stays out of both
+    means, and a budget or seed only one method ran is not compared."""
+    runs = [costed("critical-prm-rl", 100, 0, [10.0, 12.0, None, 30.0]), costed("prm-rl", 100, 0, [20.0, 12.0, 40.0, None]),
+            costed("critical-prm-rl", 100, 1, [8.0, None, None, None]), costed("prm-rl", 100, 1, [16.0, 5.0, 5.0, 5.0]),
+            costed("critical-prm-rl", 200, 0, [1.0, 1.0, 1.0, 1.0]), costed("prm-rl", 300, 0, [1.0, 1.0, 1.0, 1.0]),
+            costed("critical-prm-rl", 100, 2, [1.0, 1.0, 1.0, 1.0])]
+    lines = paired_cost_lines(runs, [("critical-prm-rl", "prm-rl")])
+    rows = [line for line in lines if line.startswith("| critical-prm-rl |")]
+    # pairs (10, 20), (12, 12), (8, 16): means 10.0 and 16.0, ratios 0.5, 1, 0.5
+    assert rows == ["| critical-prm-rl | prm-rl | 100 | 3 | 10.0 | 16.0 | 0.500 |"]
+    assert paired_cost_lines(runs, [("critical-prm-rl", "prm-rl-range")]) == []

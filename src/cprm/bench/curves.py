@@ -1,5 +1,6 @@
 """Success-against-time curves of the floor bench: the time a method needs to reach a
-success rate, how sure a ratio of two such times is, and which problems cap the curves.
+success rate, how sure a ratio of two such times is, which problems cap the curves,
+and path costs compared on the problems two methods both solve.
 
 A ratio read off one set of 50 problems and 3 roadmaps is a point estimate; near a
 curve's plateau a single problem moves it a lot. :func:`bootstrap_ratios` resamples
@@ -131,6 +132,29 @@ def hard_problems(results: Sequence[dict[str, Any]], methods: Sequence[str], bel
     if not rates:
         return []
     return [int(k) for k in np.flatnonzero(np.all(np.stack(rates) < below, axis=0))]
+
+
+def paired_cost_lines(results: Sequence[dict[str, Any]], pairs: Sequence[tuple[str, str]]) -> list[str]:
+    """A Markdown table of path costs on the problems both methods of a pair solve, per
+    budget they share (the same problem and roadmap seed on both sides). A mean over
+    each method's own successes mixes in the hard problems only one of them solves;
+    this compares like with like."""
+    runs = {(r["method"], r["n"], r["seed"]): r["problems"] for r in results}
+    rows = []
+    for method, base in pairs:
+        for n in sorted({n for m, n, _ in runs if m == method} & {n for m, n, _ in runs if m == base}):
+            costs = [(p["cost"], q["cost"]) for (m, n_, seed), probs in runs.items() if m == method and n_ == n
+                     and (base, n, seed) in runs for p, q in zip(probs, runs[base, n, seed])
+                     if p["success"] and q["success"]]
+            if costs:
+                c = np.asarray(costs, dtype=float)
+                rows.append(f"| {method} | {base} | {n} | {len(c)} | {c[:, 0].mean():.1f} | {c[:, 1].mean():.1f} | "
+                            f"{np.median(c[:, 0] / c[:, 1]):.3f} |")
+    if not rows:
+        return []
+    return ["", "Path cost on the problems both methods solve (same problem, budget and roadmap seed):", "",
+            "| method | vs | n | both solved | mean cost (m) | vs's mean cost (m) | median cost ratio |",
+            "|---|---|---|---|---|---|---|", *rows]
 
 
 def interval_lines(intervals: Sequence[RatioInterval], rounds: int) -> list[str]:

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from cprm.bench.curves import bootstrap_ratios, hard_problems, interval_lines, time_to
+from cprm.bench.curves import bootstrap_ratios, hard_problems, interval_lines, paired_cost_lines, time_to
 from cprm.errors import CprmInputError
 from cprm.worlds.grid import GridWorld
 
@@ -390,22 +390,30 @@ def summarise(results: list[dict[str, Any]], methods: list[str],
     return lines, {"table": table, "time_to": reach}
 
 
-def confidence_lines(results: list[dict[str, Any]], methods: list[str], rounds: int,
-                     summary: dict[str, Any], levels: tuple[float, ...] = FloorBenchConfig.interval_levels) -> list[str]:
-    """The report's intervals of the time ratios and its hard problems; both go into
-    ``summary`` too (an infinite bound as ``null``). Every learned method is timed
-    against each uniform baseline, and the other learned methods against
-    ``critical-prm-rl`` too (where the SL ablation should fall behind it)."""
+def compared_pairs(methods: list[str]) -> list[tuple[str, str]]:
+    """(method, baseline) pairs a report compares: every learned method against each
+    uniform baseline, and the other learned methods against ``critical-prm-rl`` too
+    (where the SL ablation should fall behind it)."""
     learned = [m for m in methods if m not in UNIFORM]
     pairs = [(m, u) for m in learned for u in UNIFORM if u in methods]
     if "critical-prm-rl" in methods:
         pairs += [(m, "critical-prm-rl") for m in learned if m != "critical-prm-rl"]
+    return pairs
+
+
+def confidence_lines(results: list[dict[str, Any]], methods: list[str], rounds: int,
+                     summary: dict[str, Any], levels: tuple[float, ...] = FloorBenchConfig.interval_levels) -> list[str]:
+    """The report's intervals of the time ratios, its path costs on the problems both
+    methods of a pair solve, and its hard problems; the intervals and hard problems go
+    into ``summary`` too (an infinite bound as ``null``)."""
+    pairs = compared_pairs(methods)
     intervals = bootstrap_ratios(results, pairs, levels, rounds) if rounds and pairs else []
+    costs = paired_cost_lines(results, pairs)
     hard = hard_problems(results, methods)
     summary["intervals"] = [{k: (v if not isinstance(v, float) or math.isfinite(v) else None)
                              for k, v in asdict(iv).items()} for iv in intervals]
     summary["hard_problems"] = hard
-    lines = interval_lines(intervals, rounds) if intervals else []
+    lines = (interval_lines(intervals, rounds) if intervals else []) + costs
     if hard:
         problems = len(results[0]["problems"])
         lines += ["", f"Problems every method solves in under half its runs at its largest budget: "
@@ -457,7 +465,7 @@ RUN_KEYS = ("method", "n", "seed", "build_s", "link_radius", "critical", "predic
 PROBLEM_KEYS = ("success", "cost", "query_s", "executed")
 
 
-def _read_report(path: Path, field: str = "reuse") -> dict[str, Any]:
+def read_report(path: Path, field: str = "reuse") -> dict[str, Any]:
     """An earlier report's JSON, refused in one line, naming the file (and ``field``, the
     option that named it), unless it holds runs of this bench's shape (so a bad report
     fails before hours of new runs, not after them)."""
@@ -491,7 +499,7 @@ def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str],
     one from before ``separation``, plain draws: :data:`LEGACY`)."""
     if not path.exists():
         return {}
-    old = _read_report(path, field)
+    old = read_report(path, field)
     config, old_digests = old.get("config", {}), old.get("digests", {})
 
     def same(method: str) -> bool:
@@ -512,7 +520,7 @@ def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str],
 
 def _why_none_lent(path: Path, spec: dict[str, Any]) -> str:
     """What keeps a report that lends no run apart from this one, for its error."""
-    config = _read_report(path).get("config", {})
+    config = read_report(path).get("config", {})
     fields = dict.fromkeys(k for m in spec["methods"] for k in run_fields(m))  # in order, once each
     for key in fields:
         if config.get(key, LEGACY.get(key)) != spec[key]:
