@@ -16,7 +16,7 @@ benchmarks/results/physical-analogue-execution.{txt,json,png}.
 
 Run: .venv/bin/python benchmarks/bench_physical_analogue.py [--ns 100,200,300] [--seeds 0,1,2] [--workers 2]
          [--uniform-ns 400,600] [--uniform-n 400 --critical-n 200] [--resume] [--reuse other.json]
-         [--model office-prmrl-physical] [--separation 0]
+         [--model office-prmrl-physical] [--policy office-ppo-geodesic-near] [--separation 0]
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--map", default="tb3_office_raw")
     parser.add_argument("--model", default="office-prmrl-physical-compact")
+    parser.add_argument("--policy", default=FloorBenchConfig.policy, help="The shipped policy every method plans with.")
     parser.add_argument("--problems", type=int, default=50)
     parser.add_argument("--min-distance", type=float, default=6.0)
     parser.add_argument("--methods", default="prm-rl,prm-rl-range,critical-prm-rl")
@@ -63,14 +64,16 @@ def main() -> None:
 def bench(a: argparse.Namespace) -> None:
     if not a.skip_curves:
         cfg = FloorBenchConfig(problems=a.problems, min_distance=a.min_distance, ns=a.ns, seeds=a.seeds,
-                               methods=tuple(a.methods.split(",")), model=a.model, executions=5, workers=a.workers,
+                               methods=tuple(a.methods.split(",")), model=a.model, policy=a.policy, executions=5,
+                               workers=a.workers,
                                uniform_ns=a.uniform_ns, range_ns=a.range_ns, map=a.map, separation=a.separation,
                                levels=a.levels, interval_levels=a.interval_levels)
         print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
     if not a.skip_execution:  # always run afresh (one build of each roadmap)
         comparison = ExecutionComparisonConfig(map=a.map, uniform=a.uniform, uniform_n=a.uniform_n,
                                                critical_n=a.critical_n, pairs=a.pairs, min_distance=a.min_distance,
-                                               executions=a.executions, model=a.model, separation=a.separation)
+                                               executions=a.executions, model=a.model, policy=a.policy,
+                                               separation=a.separation)
         print(run_execution_comparison(comparison, f"{a.out}-execution"))
 
 
