@@ -11,6 +11,8 @@ that name into the flag the user typed (``--worlds must be >= 1``).
 
 from __future__ import annotations
 
+import re
+
 
 class CprmInputError(ValueError):
     """Input (a file, a parameter, a state) that cprm cannot use, with the reason."""
@@ -19,3 +21,12 @@ class CprmInputError(ValueError):
         super().__init__(message)
         #: The config field at fault, when the message starts with its name.
         self.field = field
+
+    def with_flag(self, flag: str | None) -> CprmInputError:
+        """This error with its leading field name replaced by ``flag``, the option the
+        user typed for that field (itself when there is no flag or the message does not
+        start with the field's name)."""
+        message = str(self)
+        if flag is None or self.field is None or not re.match(rf"{re.escape(self.field)}\b", message):
+            return self
+        return CprmInputError(flag + message[len(self.field):], field=self.field)

@@ -224,8 +224,10 @@ def test_bench_scripts_turn_bad_input_into_one_line_naming_the_flag(capsys) -> N
     def job(_: argparse.Namespace) -> None:
         FloorBenchConfig(levels=(1.5,))
 
+    parser = argparse.ArgumentParser(prog="bench")
+    parser.add_argument("--levels")
     with pytest.raises(SystemExit) as info:
-        run_script(argparse.ArgumentParser(prog="bench"), job, [])
+        run_script(parser, job, [])
     assert info.value.code == 2
     assert capsys.readouterr().err.splitlines()[-1].startswith("bench: error: --levels must be distinct success rates")
 
@@ -311,7 +313,7 @@ def test_a_failed_run_among_parallel_ones_keeps_the_others_that_ended(tmp_path, 
         run_floor_bench(cfg, tmp_path / "b")
     saved = {r["seed"] for r in json.loads((tmp_path / "b.json").read_text())["runs"]}
     assert saved == {int(p.name) for p in marks.iterdir()} and 0 in saved and 1 not in saved
-    assert not list(tmp_path.glob("*.partial"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json", "marks"]  # no temp file left
 
 
 def test_a_resume_report_that_is_broken_is_refused_naming_resume(tmp_path) -> None:

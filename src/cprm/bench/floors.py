@@ -35,7 +35,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -47,6 +46,7 @@ import numpy as np
 
 from cprm.bench.curves import bootstrap_ratios, hard_problems, interval_lines, paired_cost_lines, time_to
 from cprm.errors import CprmInputError
+from cprm.io import atomic_write_text
 from cprm.worlds.grid import GridWorld
 
 METHODS = ("prm-rl", "prm-rl-range", "critical-prm-rl", "critical-prm-rl-sl", "critical-local-prm-rl")
@@ -176,15 +176,14 @@ def run_script(parser: argparse.ArgumentParser, job: Callable[[argparse.Namespac
                argv: list[str] | None = None) -> None:
     """Run a bench script's ``job`` on ``argv`` (default: the command line): bad input ends
     as one line on stderr and exit status 2, as in argparse's own errors, its config
-    field named as the flag the user typed (``--levels``, not ``levels``)."""
+    field named as the flag the user typed (``--levels``, not ``levels``) where the
+    script has one."""
     args = parser.parse_args(argv)
     try:
         job(args)
     except CprmInputError as exc:
-        message = str(exc)
-        if exc.field and message.startswith(exc.field):
-            message = "--" + exc.field.replace("_", "-") + message[len(exc.field):]
-        parser.exit(2, f"{parser.prog}: error: {message}\n")
+        flags = {a.dest: a.option_strings[0] for a in parser._actions if a.option_strings}
+        parser.exit(2, f"{parser.prog}: error: {exc.with_flag(flags.get(exc.field) if exc.field else None)}\n")
 
 
 def _integer(v: Any) -> bool:
@@ -491,15 +490,12 @@ def read_report(path: Path, field: str = "reuse") -> dict[str, Any]:
     return old
 
 
-def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str],
+def _reusable(old: dict[str, Any], path: Path, spec: dict[str, Any], digests: dict[str, str],
               field: str = "reuse") -> dict[tuple[str, int, int], dict[str, Any]]:
-    """Runs of an earlier report at ``path`` whose method depends only on fields and
-    weights it shares with ``spec`` (a report from before digests were recorded is
-    matched by names; one from before ``lam`` was a field ran each model's preset λ, and
-    one from before ``separation``, plain draws: :data:`LEGACY`)."""
-    if not path.exists():
-        return {}
-    old = read_report(path, field)
+    """Runs of ``old``, the report read from ``path``, whose method depends only on
+    fields and weights it shares with ``spec`` (a report from before digests were
+    recorded is matched by names; one from before ``lam`` was a field ran each model's
+    preset λ, and one from before ``separation``, plain draws: :data:`LEGACY`)."""
     config, old_digests = old.get("config", {}), old.get("digests", {})
 
     def same(method: str) -> bool:
@@ -518,22 +514,14 @@ def _reusable(path: Path, spec: dict[str, Any], digests: dict[str, str],
     return runs
 
 
-def _why_none_lent(path: Path, spec: dict[str, Any]) -> str:
-    """What keeps a report that lends no run apart from this one, for its error."""
-    config = read_report(path).get("config", {})
+def _why_none_lent(config: dict[str, Any], spec: dict[str, Any]) -> str:
+    """What keeps a report of ``config`` that lends no run apart from this one, for its
+    error."""
     fields = dict.fromkeys(k for m in spec["methods"] for k in run_fields(m))  # in order, once each
     for key in fields:
         if config.get(key, LEGACY.get(key)) != spec[key]:
             return f"its {key} is {config.get(key)!r}, this run's {spec[key]!r}"
     return "none of its runs matches this run's methods, budgets, seeds, models or weights"
-
-
-def _replace(path: Path, text: str) -> None:
-    """Write ``path`` whole or not at all: a bench killed while saving keeps its last
-    report, which ``--resume`` can read."""
-    partial = path.with_name(path.name + ".partial")
-    partial.write_text(text)
-    os.replace(partial, path)
 
 
 def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False,
@@ -554,14 +542,16 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     for other in map(Path, reuse):
         if not other.exists():
             raise CprmInputError(f"{other}: no such report to reuse runs from", field="reuse")
-        runs = {k: r for k, r in _reusable(other, spec, digests).items() if k in tasks}
+        old = read_report(other)
+        runs = {k: r for k, r in _reusable(old, other, spec, digests).items() if k in tasks}
         if not runs:
-            raise CprmInputError(f"{other}: lends no runs to this report ({_why_none_lent(other, spec)})",
-                                 field="reuse")
+            raise CprmInputError(f"{other}: lends no runs to this report "
+                                 f"({_why_none_lent(old.get('config', {}), spec)})", field="reuse")
         done.update(runs)
         lent.append(other)
-    if resume:
-        done.update(_reusable(report_file(path, ".json"), spec, digests, field="resume"))
+    previous = report_file(path, ".json")
+    if resume and previous.exists():
+        done.update(_reusable(read_report(previous, "resume"), previous, spec, digests, field="resume"))
     todo = [t for t in tasks if t not in done]
     reused_count = len(tasks) - len(todo)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -569,7 +559,7 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     def keep(run: dict[str, Any]) -> None:
         done[(run["method"], run["n"], run["seed"])] = run
         partial = {"config": spec, "digests": digests, "runs": [done[t] for t in tasks if t in done]}
-        _replace(report_file(path, ".json"), json.dumps(partial, indent=1) + "\n")
+        atomic_write_text(report_file(path, ".json"), json.dumps(partial, indent=1) + "\n")  # a kill mid-save keeps the last
 
     t0 = time.perf_counter()
     if cfg.workers == 1 or len(todo) <= 1:
@@ -615,6 +605,6 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
                       *lines, "", *cost]) + "\n"
     report_file(path, ".txt").write_text(text)
     report = {"config": spec, "digests": digests, "runs": results, **summary}
-    _replace(report_file(path, ".json"), json.dumps(report, indent=1) + "\n")
+    atomic_write_text(report_file(path, ".json"), json.dumps(report, indent=1) + "\n")
     plot(report_file(path, ".png"), summary["table"], list(cfg.methods), title)
     return text

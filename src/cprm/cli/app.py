@@ -10,7 +10,6 @@ through :class:`CprmCommand`, which rewrites such a field into the flag the user
 
 from __future__ import annotations
 
-import re
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -41,14 +40,8 @@ class CprmGroup(click.Group):
 
 def flag_error(exc: CprmInputError, command: click.Command) -> CprmInputError:
     """``exc`` with its field name replaced by the command's flag for that field."""
-    if exc.field is None:
-        return exc
     flags = {p.name: p.opts[0] for p in command.params if isinstance(p, click.Option) and p.opts}
-    flag = flags.get(exc.field)
-    message = str(exc)
-    if flag is None or not re.match(rf"{re.escape(exc.field)}\b", message):
-        return exc
-    return CprmInputError(flag + message[len(exc.field):], field=exc.field)
+    return exc.with_flag(flags.get(exc.field) if exc.field else None)
 
 
 def command(name: str | None = None, **kwargs: Any) -> Callable[[Callable[..., Any]], click.Command]:
