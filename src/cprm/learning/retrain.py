@@ -28,7 +28,8 @@ MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 SHIPPED = ("narrow2d-local", "narrow2d-local-paper", "narrow2d-exact", "narrow3d-local", "narrow3d-local-paper",
            "narrow3d-exact", "voronoi2d-se2", "voronoi2d-se2-compact", "narrow3d-se3-exact", "narrow3d-se3-local",
            "narrow3d-se3-local-compact", "office-prmrl", "office-prmrl-compact", "office-prmrl-sl",
-           "office-prmrl-physical", "office-prmrl-physical-compact", "office-prmrl-near-compact")
+           "office-prmrl-physical", "office-prmrl-physical-compact", "office-prmrl-near-compact",
+           "office-prmrl-physical-near-compact")
 #: Seed of the held-out evaluation datasets (their size is the preset's ``held_out_worlds``).
 HELD_OUT_SEED = 1
 
