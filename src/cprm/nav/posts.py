@@ -9,7 +9,7 @@ hold no speckles, so a policy trained on them meets a lone short return only at 
 time. Scattering posts over the training floors, at a density each floor draws for
 itself, is our domain randomisation for that; the test floors stay as they are. As
 tried so far (preset ``office-ppo-posts-near``) it slowed learning and did not make
-the policy hit speckles less: the README's "Posts" has the numbers.
+the policy hit speckles less: the "Posts" part of docs/floor-plans.md has the numbers.
 
 Posts go only where the floor is at least ``clearance`` from any obstacle, so a
 single post never closes a door or a corridor the disc could pass.

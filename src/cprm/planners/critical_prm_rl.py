@@ -62,7 +62,7 @@ class CriticalPRMRLConfig(PRMRLConfig):
     #: it (:func:`~cprm.planners.selection.draw_separated`); 0 is Algorithm 1's plain
     #: proportional draw. 1.5 m is from a sweep of 1, 1.5 and 2 m on the held-out bench
     #: floor, all of which beat plain draws there; on a second floor swept afterwards
-    #: (0–3 m) every spacing beat plain draws too, 2 m slightly more (README, "Spacing
+    #: (0–3 m) every spacing beat plain draws too, 2 m slightly more (docs/critical-prm-rl.md, "Spacing
     #: the critical nodes").
     separation: float = 1.5
 

@@ -133,7 +133,7 @@ def _narrow3d_rod_defaults() -> NarrowParams:
     grid), narrower than the rod is long even across their diagonal, in slabs 2 cells
     thick, far enough apart (and from the start and goal strips) for the whole rod to
     fit between them. (Narrower holes are passable but out of a uniform roadmap's reach
-    at budgets a benchmark can afford: see the SE(3) section of the README.)"""
+    at budgets a benchmark can afford: see docs/se3.md.)"""
     return NarrowParams(max_walls=2, gap=0.14, thickness=0.06, min_spacing=0.36, margin=0.25, gap_margin=0.05)
 
 
