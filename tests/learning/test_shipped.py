@@ -140,6 +140,7 @@ def fresh_floors(tmp_path_factory: pytest.TempPathFactory):
                                                              ("office-prmrl-physical", 0.1, "policy", 60),
                                                              ("office-prmrl-physical-compact", 0.2, "policy", 60),
                                                              ("office-prmrl-near-compact", 0.2, "policy", 60),
+                                                             ("office-prmrl-physical-near-compact", 0.2, "policy", 60),
                                                              ("office-prmrl-sl", 0.2, "straight", 200)])
 def test_shipped_floor_models_rank_held_out_floor_states(name: str, cell: float, planner: str, n: int,
                                                          fresh_floors) -> None:
@@ -148,9 +149,10 @@ def test_shipped_floor_models_rank_held_out_floor_states(name: str, cell: float,
     rollouts short). Most roadmap nodes carry some betweenness (77% on the policy
     labels), so AUC and Spearman ρ are the sharp tests: on their held-out sets of `cprm
     train-default` the models score AUC 0.90 (the appendix's network), 0.87 (compact),
-    0.88 (both physical ones), 0.86 (near: labels of office-ppo-geodesic-near, scored on
-    floors that policy labels) and 0.81 (SL), ρ 0.69, 0.65, 0.61 and 0.55 (physical),
-    0.62 and 0.59, against about 0.5 and 0 for a random ranking."""
+    0.88 (both physical ones), 0.86 and 0.88 (near and physical near: labels of
+    office-ppo-geodesic-near, scored on floors that policy labels) and 0.81 (SL), ρ 0.69,
+    0.65, 0.61 and 0.55 (physical), 0.62, 0.60 and 0.59, against about 0.5 and 0 for a
+    random ranking."""
     model = load_model(name)
     assert model.spec.cell_size == cell and model.preset.dataset.local_planner == planner
     d = model.preset.dataset
