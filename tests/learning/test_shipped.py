@@ -139,14 +139,17 @@ def fresh_floors(tmp_path_factory: pytest.TempPathFactory):
                                                              ("office-prmrl-compact", 0.2, "policy", 60),
                                                              ("office-prmrl-physical", 0.1, "policy", 60),
                                                              ("office-prmrl-physical-compact", 0.2, "policy", 60),
-                                                             ("office-prmrl-near-compact", 0.2, "policy", 60),
-                                                             ("office-prmrl-physical-near-compact", 0.2, "policy", 60),
+                                                             ("office-prmrl-near-compact", 0.2, "policy", 200),
+                                                             ("office-prmrl-physical-near-compact", 0.2, "policy", 200),
                                                              ("office-prmrl-sl", 0.2, "straight", 200)])
 def test_shipped_floor_models_rank_held_out_floor_states(name: str, cell: float, planner: str, n: int,
                                                          fresh_floors) -> None:
     """Floor models on freshly labelled floors of their training distribution (the
-    policy-labelled ones at 60 nodes, a quarter of training's 200, to keep the test's
-    rollouts short). Most roadmap nodes carry some betweenness (77% on the policy
+    office-ppo-labelled ones at 60 nodes, a quarter of training's 200, to keep the test's
+    rollouts short; the near policy's at training's 200, about a minute of rollouts on one
+    core, because its 60-node labels are too sparse to tell the 8 m analogue model, AUC
+    0.69, from an untrained network of its shape, 0.40-0.72 over three seeds; at 200 nodes
+    the four compact floor models beat the best of five untrained seeds by 0.13 or more). Most roadmap nodes carry some betweenness (77% on the policy
     labels), so AUC and Spearman ρ are the sharp tests: on their held-out sets of `cprm
     train-default` the models score AUC 0.90 (the appendix's network), 0.87 (compact),
     0.88 (both physical ones), 0.86 and 0.88 (near and physical near: labels of
