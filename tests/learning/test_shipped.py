@@ -149,13 +149,13 @@ def test_shipped_floor_models_rank_held_out_floor_states(name: str, cell: float,
     rollouts short; the near policy's at training's 200, about a minute of rollouts on one
     core, because its 60-node labels are too sparse to tell the 8 m analogue model, AUC
     0.69, from an untrained network of its shape, 0.40-0.72 over three seeds; at 200 nodes
-    the four compact floor models beat the best of five untrained seeds by 0.13 or more). Most roadmap nodes carry some betweenness (77% on the policy
-    labels), so AUC and Spearman ρ are the sharp tests: on their held-out sets of `cprm
-    train-default` the models score AUC 0.90 (the appendix's network), 0.87 (compact),
-    0.88 (both physical ones), 0.86 and 0.88 (near and physical near: labels of
-    office-ppo-geodesic-near, scored on floors that policy labels) and 0.81 (SL), ρ 0.69,
-    0.65, 0.61 and 0.55 (physical), 0.62, 0.60 and 0.59, against about 0.5 and 0 for a
-    random ranking."""
+    the four compact floor models beat the best of five untrained seeds by 0.13 or more).
+    Most roadmap nodes carry some betweenness (77% on the policy labels), so AUC and
+    Spearman ρ are the sharp tests: on their held-out sets of `cprm train-default` the
+    models score AUC 0.90 (the appendix's network), 0.87 (compact), 0.88 (both physical
+    ones), 0.86 and 0.88 (near and physical near: labels of office-ppo-geodesic-near,
+    scored on floors that policy labels) and 0.81 (SL), ρ 0.69, 0.65, 0.61 and 0.55
+    (physical), 0.62, 0.60 and 0.59, against about 0.5 and 0 for a random ranking."""
     model = load_model(name)
     assert model.spec.cell_size == cell and model.preset.dataset.local_planner == planner
     d = model.preset.dataset
