@@ -37,7 +37,6 @@ import json
 import math
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -566,11 +565,12 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
         for m, n, s in todo:
             keep(run_one(m, n, s, spec))
     else:
-        import multiprocessing as mp
         from concurrent.futures import as_completed
 
+        from cprm.processes import process_pool
+
         failure: BaseException | None = None
-        with ProcessPoolExecutor(max_workers=cfg.workers, mp_context=mp.get_context("spawn")) as pool:
+        with process_pool(cfg.workers) as pool:
             futures = [pool.submit(run_one, m, n, s, spec) for m, n, s in todo]
             for future in as_completed(futures):
                 if future.cancelled():

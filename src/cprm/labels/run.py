@@ -31,11 +31,12 @@ def _run_local(job: LabelJob, worlds: list[int], workers: int) -> Iterator[tuple
         for index in worlds:
             yield index, label_world(job, index)
         return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
+
+    from cprm.processes import process_pool
 
     spec = job.to_dict()
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+    with process_pool(workers) as pool:
         futures = {pool.submit(label_world_from_dict, spec, i): i for i in worlds}
         try:
             for fut in as_completed(futures):
