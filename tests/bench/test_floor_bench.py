@@ -245,12 +245,14 @@ def test_a_report_to_reuse_that_is_broken_or_lends_nothing_is_refused_before_any
              "other-map.json": json.dumps(fake_report(FloorBenchConfig(problems=10, ns=(100,), methods=("prm-rl",),
                                                                        executions=0, map="nav2_depot"), [good])),
              "other-n.json": json.dumps(fake_report(cfg, [{**good, "n": 999}])),
+             "other-method.json": json.dumps(fake_report(cfg, [{**good, "method": "prm-rl-range"}])),
              "bad-method.json": json.dumps(fake_report(cfg, [{**good, "method": 5}])),
              "bad-config.json": json.dumps({**fake_report(cfg, [good]), "config": None})}
     expect = {"truncated.json": "not a floor-bench report", "list.json": "not a floor-bench report (no list of runs)",
               "no-build.json": "run 0 lacks build_s", "short.json": "answers 3 problems, not 10",
               "other-map.json": "lends no runs to this report (its map is 'nav2_depot', this run's None)",
               "other-n.json": "lends no runs to this report (none of its runs matches",
+              "other-method.json": "; it holds runs of prm-rl-range, which this run's methods leave out)",
               "bad-method.json": "run 0 needs a method name and integer n and seed, got 5, 100, 0",
               "bad-config.json": "not a floor-bench report (config is not a table)"}
     for name, text in cases.items():

@@ -513,14 +513,17 @@ def _reusable(old: dict[str, Any], path: Path, spec: dict[str, Any], digests: di
     return runs
 
 
-def _why_none_lent(config: dict[str, Any], spec: dict[str, Any]) -> str:
-    """What keeps a report of ``config`` that lends no run apart from this one, for its
-    error."""
+def _why_none_lent(old: dict[str, Any], spec: dict[str, Any]) -> str:
+    """What keeps the report ``old``, which lends no run, apart from this one, for its
+    error; and which of its methods this run leaves out (its uniform runs are usually what
+    a report made with another model has to lend)."""
+    config = old.get("config", {})
     fields = dict.fromkeys(k for m in spec["methods"] for k in run_fields(m))  # in order, once each
-    for key in fields:
-        if config.get(key, LEGACY.get(key)) != spec[key]:
-            return f"its {key} is {config.get(key)!r}, this run's {spec[key]!r}"
-    return "none of its runs matches this run's methods, budgets, seeds, models or weights"
+    why = next((f"its {key} is {config.get(key)!r}, this run's {spec[key]!r}" for key in fields
+                if config.get(key, LEGACY.get(key)) != spec[key]),
+               "none of its runs matches this run's methods, budgets, seeds, models or weights")
+    left_out = sorted({r["method"] for r in old.get("runs", [])} - set(spec["methods"]))
+    return why + (f"; it holds runs of {', '.join(left_out)}, which this run's methods leave out" if left_out else "")
 
 
 def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False,
@@ -544,8 +547,7 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
         old = read_report(other)
         runs = {k: r for k, r in _reusable(old, other, spec, digests).items() if k in tasks}
         if not runs:
-            raise CprmInputError(f"{other}: lends no runs to this report "
-                                 f"({_why_none_lent(old.get('config', {}), spec)})", field="reuse")
+            raise CprmInputError(f"{other}: lends no runs to this report ({_why_none_lent(old, spec)})", field="reuse")
         done.update(runs)
         lent.append(other)
     previous = report_file(path, ".json")
