@@ -12,6 +12,7 @@ that name into the flag the user typed (``--worlds must be >= 1``).
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 
 
 class CprmInputError(ValueError):
@@ -22,11 +23,11 @@ class CprmInputError(ValueError):
         #: The config field at fault, when the message starts with its name.
         self.field = field
 
-    def with_flag(self, flag: str | None) -> CprmInputError:
-        """This error with its leading field name replaced by ``flag``, the option the
-        user typed for that field (itself when there is no flag or the message does not
-        start with the field's name)."""
+    def with_flag(self, flags: Mapping[str, str]) -> CprmInputError:
+        """This error with its leading field name replaced by the option the user typed
+        for that field, from ``flags`` (field -> option); itself when the field has no
+        option there or the message does not start with the field's name."""
         message = str(self)
-        if flag is None or self.field is None or not re.match(rf"{re.escape(self.field)}\b", message):
+        if self.field is None or self.field not in flags or not re.match(rf"{re.escape(self.field)}\b", message):
             return self
-        return CprmInputError(flag + message[len(self.field):], field=self.field)
+        return CprmInputError(flags[self.field] + message[len(self.field):], field=self.field)

@@ -182,7 +182,7 @@ def run_script(parser: argparse.ArgumentParser, job: Callable[[argparse.Namespac
         job(args)
     except CprmInputError as exc:
         flags = {a.dest: a.option_strings[0] for a in parser._actions if a.option_strings}
-        parser.exit(2, f"{parser.prog}: error: {exc.with_flag(flags.get(exc.field) if exc.field else None)}\n")
+        parser.exit(2, f"{parser.prog}: error: {exc.with_flag(flags)}\n")
 
 
 def _integer(v: Any) -> bool:

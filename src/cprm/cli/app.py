@@ -41,7 +41,7 @@ class CprmGroup(click.Group):
 def flag_error(exc: CprmInputError, command: click.Command) -> CprmInputError:
     """``exc`` with its field name replaced by the command's flag for that field."""
     flags = {p.name: p.opts[0] for p in command.params if isinstance(p, click.Option) and p.opts}
-    return exc.with_flag(flags.get(exc.field) if exc.field else None)
+    return exc.with_flag(flags)
 
 
 def command(name: str | None = None, **kwargs: Any) -> Callable[[Callable[..., Any]], click.Command]:
