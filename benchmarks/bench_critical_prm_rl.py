@@ -22,6 +22,8 @@ from cprm.bench.floors import FloorBenchConfig, integers, rates, run_floor_bench
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--floor-seed", type=int, default=2000)
+    parser.add_argument("--floor-size", type=float, default=FloorBenchConfig.floor_size,
+                        help="The office floor's side in metres (the training floors are 20-25 m).")
     parser.add_argument("--problems", type=int, default=50)
     parser.add_argument("--min-distance", type=float, default=8.0)
     parser.add_argument("--ns", type=integers, default=FloorBenchConfig.ns)
@@ -51,9 +53,11 @@ def main() -> None:
 
 
 def bench(a: argparse.Namespace) -> None:
-    cfg = FloorBenchConfig(a.floor_seed, a.problems, a.min_distance, a.ns, a.seeds, tuple(a.methods.split(",")),
-                           a.policy, a.model, a.sl_model, a.executions, a.workers, a.uniform_ns, a.range_ns,
-                           lam=a.lam, separation=a.separation, bootstrap=a.bootstrap, levels=a.levels,
+    cfg = FloorBenchConfig(floor_seed=a.floor_seed, floor_size=a.floor_size, problems=a.problems,
+                           min_distance=a.min_distance, ns=a.ns, seeds=a.seeds, methods=tuple(a.methods.split(",")),
+                           policy=a.policy, model=a.model, sl_model=a.sl_model, executions=a.executions,
+                           workers=a.workers, uniform_ns=a.uniform_ns, range_ns=a.range_ns, lam=a.lam,
+                           separation=a.separation, bootstrap=a.bootstrap, levels=a.levels,
                            interval_levels=a.interval_levels)
     print(run_floor_bench(cfg, a.out, resume=a.resume, reuse=tuple(p for p in a.reuse.split(",") if p)))
 

@@ -45,11 +45,19 @@ def test_problems_are_far_apart_and_repeatable():
         problems(2000, 5, 500.0)
 
 
+def test_a_larger_floor_spreads_its_problems_over_its_whole_side():
+    small, large = problems(2000, 50, 8.0), problems(2000, 50, 8.0, size=50.0)
+    assert small.max() < 25.0 and large.max() <= 50.0 and large.max() > 30.0
+    separation = np.linalg.norm(large[:, 0] - large[:, 1], axis=1)
+    assert separation.min() >= 8.0 and separation.mean() > np.linalg.norm(small[:, 0] - small[:, 1], axis=1).mean()
+
+
 def test_bad_config_is_refused():
     with pytest.raises(CprmInputError, match="unknown method 'rrt'"):
         FloorBenchConfig(methods=("rrt",))
     for field, bad in (("bootstrap", -1), ("problems", None), ("problems", 2.5), ("executions", "3"),
-                       ("workers", 0), ("ns", ()), ("methods", ("prm-rl", "prm-rl")), ("methods", ())):
+                       ("workers", 0), ("floor_size", 0.0), ("floor_size", "50"), ("ns", ()),
+                       ("methods", ("prm-rl", "prm-rl")), ("methods", ())):
         with pytest.raises(CprmInputError, match=rf"^{field} must") as info:
             FloorBenchConfig(**{field: bad})
         assert info.value.field == field
@@ -84,6 +92,15 @@ def test_resume_reuses_matching_runs_and_adds_uniform_budgets(tmp_path):
     # another floor's report is not reused
     other = FloorBenchConfig(floor_seed=2001, problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0)
     assert "reused" not in run_floor_bench(other, tmp_path / "b", resume=True)
+    # nor another size of the same floor; a report from before floor_size was a field ran 25 m
+    base = dict(problems=2, ns=(30,), methods=("prm-rl",), executions=0, min_distance=3.0)
+    run_floor_bench(FloorBenchConfig(**base), tmp_path / "s")
+    legacy = json.loads((tmp_path / "s.json").read_text())
+    del legacy["config"]["floor_size"]
+    (tmp_path / "legacy.json").write_text(json.dumps(legacy))
+    assert "1 runs reused" in run_floor_bench(FloorBenchConfig(**base), tmp_path / "t", reuse=(tmp_path / "legacy.json",))
+    with pytest.raises(CprmInputError, match="its floor_size is 25.0, this run's 30.0"):
+        run_floor_bench(FloorBenchConfig(**base, floor_size=30.0), tmp_path / "u", reuse=(tmp_path / "legacy.json",))
 
 
 def test_runs_of_other_reports_are_reused_into_a_new_one(tmp_path):

@@ -51,8 +51,11 @@ from cprm.worlds.grid import GridWorld
 METHODS = ("prm-rl", "prm-rl-range", "critical-prm-rl", "critical-prm-rl-sl", "critical-local-prm-rl")
 #: The uniform baselines the learned methods' times are compared with.
 UNIFORM = ("prm-rl", "prm-rl-range")
-#: The held-out floor's family parameters: the labelled floors' clutter, a little larger.
-PARAMS = {"size_min": 25.0, "size_max": 25.0, "clutter": 8.0}
+#: The held-out floor's side (m) and clutter: the labelled floors' clutter (they are 20-25 m
+#: a side), at their largest size. A larger side asks how the methods scale to a building
+#: bigger than any trained on, as the paper's held-out building is.
+FLOOR_SIZE = 25.0
+CLUTTER = 8.0
 
 
 @dataclass
@@ -60,6 +63,8 @@ class FloorBenchConfig:
     """One comparison: the floor, the problems, the budgets and the methods."""
 
     floor_seed: int = 2000
+    #: The office floor's side in metres (ignored with ``map``).
+    floor_size: float = FLOOR_SIZE
     problems: int = 50
     min_distance: float = 8.0
     ns: tuple[int, ...] = (100, 200, 300, 400)
@@ -106,6 +111,8 @@ class FloorBenchConfig:
             value = getattr(self, name)
             if not _integer(value) or value < least:
                 raise CprmInputError(f"{name} must be an integer >= {least}, got {value!r}", field=name)
+        if not _number(self.floor_size) or self.floor_size <= 0:
+            raise CprmInputError(f"floor_size must be a side in metres > 0, got {self.floor_size!r}", field="floor_size")
         for name in ("ns", "seeds"):
             if not getattr(self, name):
                 raise CprmInputError(f"{name} must not be empty", field=name)
@@ -225,24 +232,25 @@ def floor_name(seed: int, map_name: str | None = None) -> str:
     return f"map {map_name}" if map_name is not None else f"office seed {seed}"
 
 
-def floor(seed: int, map_name: str | None = None) -> GridWorld:
-    """The bench's floor: office floor ``seed``, or the shipped map ``map_name``."""
+def floor(seed: int, map_name: str | None = None, size: float = FLOOR_SIZE) -> GridWorld:
+    """The bench's floor: office floor ``seed``, ``size`` m a side, or the shipped map ``map_name``."""
     if map_name is not None:
         from cprm.maps import load_map
 
         return load_map(map_name)
     from cprm.worlds import generate_world
 
-    world = generate_world("office", seed, PARAMS)
+    world = generate_world("office", seed, {"size_min": size, "size_max": size, "clutter": CLUTTER})
     assert isinstance(world, GridWorld)
     return world
 
 
-def problems(seed: int, count: int, min_distance: float, map_name: str | None = None) -> np.ndarray:
-    """``count`` start/goal pairs ``[count, 2, 2]`` in the floor's largest region."""
+def problems(seed: int, count: int, min_distance: float, map_name: str | None = None,
+             size: float = FLOOR_SIZE) -> np.ndarray:
+    """``count`` start/goal pairs ``[count, 2, 2]`` in the largest region of :func:`floor`."""
     from cprm.nav.floors import FloorSet
 
-    fs = FloorSet([floor(seed, map_name)], 0.3, 0.1)
+    fs = FloorSet([floor(seed, map_name, size)], 0.3, 0.1)
     labels, counts = np.unique(fs.free_region, return_counts=True)
     cells = fs.free_xy[fs.free_region == labels[counts.argmax()]]
     rng = np.random.default_rng(12345)
@@ -274,8 +282,11 @@ def make_planner(method: str, world: GridWorld, policy: Any, floors: Any, n: int
     return CriticalPRMRL(world, policy, load_model(model), config, floors)
 
 
-def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, Any]:
-    """Build one roadmap and answer every problem with it."""
+def run_one(method: str, n: int, seed: int, args: dict[str, Any],
+            planner_for: Callable[[GridWorld, Any, Any], Any] | None = None) -> dict[str, Any]:
+    """Build one roadmap and answer every problem with it. ``planner_for(world, policy,
+    floors)`` makes the unbuilt planner instead of :func:`make_planner` (a bench of a
+    planner this module does not name, such as the oracle's)."""
     import torch
     from threadpoolctl import threadpool_limits
 
@@ -285,14 +296,16 @@ def run_one(method: str, n: int, seed: int, args: dict[str, Any]) -> dict[str, A
     from cprm.planners.prm_rl import PRMRLConfig
 
     torch.set_num_threads(1)
-    world = floor(args["floor_seed"], args["map"])
+    size = args["floor_size"]
+    world = floor(args["floor_seed"], args["map"], size)
     policy = load_policy(args["policy"])
-    pairs = problems(args["floor_seed"], args["problems"], args["min_distance"], args["map"])
+    pairs = problems(args["floor_seed"], args["problems"], args["min_distance"], args["map"], size)
     with threadpool_limits(1):
         floors = FloorSet([world], policy.config.robot.radius, PRMRLConfig.node_margin)
         field = model_field(method)
-        planner = make_planner(method, world, policy, floors, n, seed, args[field] if field else None, args["lam"],
-                               args["separation"])
+        planner = (planner_for(world, policy, floors) if planner_for is not None else
+                   make_planner(method, world, policy, floors, n, seed, args[field] if field else None, args["lam"],
+                                args["separation"]))
         planner.build()
         assert planner.build_ is not None and planner.roadmap_ is not None
         build_s = planner.build_.timings["build"]
@@ -445,9 +458,9 @@ def plot(path: Path, table: list[dict[str, Any]], methods: list[str], title: str
 
 
 #: What a report from before a field existed ran with.
-LEGACY = {"separation": 0.0}
+LEGACY = {"separation": 0.0, "floor_size": FLOOR_SIZE}
 #: Config fields that change what any (method, n, seed) run measures.
-RUN_FIELDS = ("floor_seed", "map", "problems", "min_distance", "policy", "executions")
+RUN_FIELDS = ("floor_seed", "floor_size", "map", "problems", "min_distance", "policy", "executions")
 
 
 def run_fields(method: str) -> tuple[str, ...]:
@@ -519,7 +532,7 @@ def _why_none_lent(old: dict[str, Any], spec: dict[str, Any]) -> str:
     a report made with another model has to lend)."""
     config = old.get("config", {})
     fields = dict.fromkeys(k for m in spec["methods"] for k in run_fields(m))  # in order, once each
-    why = next((f"its {key} is {config.get(key)!r}, this run's {spec[key]!r}" for key in fields
+    why = next((f"its {key} is {config.get(key, LEGACY.get(key))!r}, this run's {spec[key]!r}" for key in fields
                 if config.get(key, LEGACY.get(key)) != spec[key]),
                "none of its runs matches this run's methods, budgets, seeds, models or weights")
     left_out = sorted({r["method"] for r in old.get("runs", [])} - set(spec["methods"]))
@@ -590,11 +603,11 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
     results = [done[t] for t in tasks]
     seeds = ",".join(map(str, cfg.seeds))
     where = (cfg.floor_name if cfg.map is not None
-             else f"{cfg.floor_name} ({PARAMS['size_min']:g} m, clutter {PARAMS['clutter']:g})")
+             else f"{cfg.floor_name} ({cfg.floor_size:g} m, clutter {CLUTTER:g})")
     title = (f"{where}, {cfg.problems} problems >= {cfg.min_distance:g} m apart, seeds {seeds}, policy {cfg.policy}")
     lines, summary = summarise(results, list(cfg.methods), cfg.levels)
     lines += confidence_lines(results, list(cfg.methods), cfg.bootstrap, summary, cfg.interval_levels)
-    cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map))
+    cost = network_cost(cost_presets(cfg), floor(cfg.floor_seed, cfg.map, cfg.floor_size))
     sources = " and ".join([*(report_file(r, "").name for r in lent), *(["the previous report"] if resume else [])])
     reused = f", {reused_count} runs reused from {sources}" if reused_count else ""
     models = f"models {' / '.join(cfg.models)}" if cfg.models else "no model"
