@@ -119,3 +119,20 @@ def test_separation_spaces_the_critical_nodes(monkeypatch):
     assert np.all(np.linalg.norm(spaced.roadmap_.nodes[:k] - [5.0, 2.0], axis=1) < 0.6)  # still at the door
     with pytest.raises(CprmInputError, match="separation"):
         CriticalPRMRLConfig(separation=-1.0)
+
+
+def test_a_label_oracle_of_the_door_draws_the_critical_nodes_there():
+    """The oracle bench's stand-in for the network: labels only at the door make every
+    critical node a door node (the spaced draw takes no state predicted at 0 while
+    others remain)."""
+    from cprm.bench.oracle import LabelOracle
+
+    labelled = np.array([[5.0, 2.0], [5.0, 1.6], [5.0, 2.4], [2.0, 2.0], [8.0, 2.0], [2.0, 0.8], [8.0, 3.2]])
+    scores = np.array([40.0, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0])
+    oracle = LabelOracle(floor_model(), labelled, scores, neighbours=1)
+    cfg = CriticalPRMRLConfig(n=20, seed=3, gamma=20.0, trials=2, noise=False, separation=0.2)
+    planner = CriticalPRMRL(two_rooms(), straight_policy(), oracle, cfg).build()
+    crit = planner.roadmap_.nodes[planner.critical_]
+    assert len(crit) == round(2.0 * math.log(20))
+    nearest = np.linalg.norm(crit[:, None] - labelled[None], axis=-1).argmin(axis=1)
+    assert np.all(scores[nearest] > 0) and np.all(planner.critical_scores_ > 0)
