@@ -502,8 +502,8 @@ def read_report(path: Path, field: str = "reuse") -> dict[str, Any]:
     return old
 
 
-def _reusable(old: dict[str, Any], path: Path, spec: dict[str, Any], digests: dict[str, str],
-              field: str = "reuse") -> dict[tuple[str, int, int], dict[str, Any]]:
+def reusable_runs(old: dict[str, Any], path: Path, spec: dict[str, Any], digests: dict[str, str],
+                  field: str = "reuse") -> dict[tuple[str, int, int], dict[str, Any]]:
     """Runs of ``old``, the report read from ``path``, whose method depends only on
     fields and weights it shares with ``spec`` (a report from before digests were
     recorded is matched by names; one from before ``lam`` was a field ran each model's
@@ -558,14 +558,14 @@ def run_floor_bench(cfg: FloorBenchConfig, out: str | Path, resume: bool = False
         if not other.exists():
             raise CprmInputError(f"{other}: no such report to reuse runs from", field="reuse")
         old = read_report(other)
-        runs = {k: r for k, r in _reusable(old, other, spec, digests).items() if k in tasks}
+        runs = {k: r for k, r in reusable_runs(old, other, spec, digests).items() if k in tasks}
         if not runs:
             raise CprmInputError(f"{other}: lends no runs to this report ({_why_none_lent(old, spec)})", field="reuse")
         done.update(runs)
         lent.append(other)
     previous = report_file(path, ".json")
     if resume and previous.exists():
-        done.update(_reusable(read_report(previous, "resume"), previous, spec, digests, field="resume"))
+        done.update(reusable_runs(read_report(previous, "resume"), previous, spec, digests, field="resume"))
     todo = [t for t in tasks if t not in done]
     reused_count = len(tasks) - len(todo)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -59,14 +59,15 @@ class LabelOracle:
         return out
 
 
-def label_roadmap(world: Any, policy: Any, seed: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The nodes and smoothed policy betweenness of one :data:`LABEL_NODES`-node PRM-RL
-    roadmap of ``world`` (the labeller's rule, :func:`cprm.labels.job.label_floor`)."""
+def label_roadmap(world: Any, policy: Any, seed: int, n: int = LABEL_NODES
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The nodes and smoothed policy betweenness of one ``n``-node PRM-RL roadmap of
+    ``world`` (the labeller's rule, :func:`cprm.labels.job.label_floor`)."""
     from cprm.labels.criticality import CriticalityConfig
     from cprm.labels.policy import policy_betweenness
     from cprm.planners.prm_rl import PRMRL, PRMRLConfig
 
-    planner = PRMRL(world, policy, PRMRLConfig(n=LABEL_NODES, seed=seed))
+    planner = PRMRL(world, policy, PRMRLConfig(n=n, seed=seed))
     labels = policy_betweenness(planner, CriticalityConfig(None, True), np.random.default_rng(seed))
     assert planner.roadmap_ is not None
     return planner.roadmap_.nodes, labels.scores
