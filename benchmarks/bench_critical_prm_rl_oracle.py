@@ -6,12 +6,12 @@ network generalises imperfectly to a floor it never saw, or because of the floor
 the method? The oracle answers the first part (:mod:`cprm.bench.oracle`). It labels
 the bench floor itself as the training floors were labelled: ``--label-roadmaps``
 PRM-RL roadmaps of ``--label-n`` nodes (200, the training floors'), policy betweenness
-with smoothing, every node a root,
-with roadmap seeds (1000 and up) apart from the bench's. A candidate's criticality is
-then estimated from its ``--neighbours`` nearest labelled nodes. The labelling is not
-timed: it is the bound, not a planner.
+with smoothing, every node a root, with roadmap seeds (1000 and up) apart from the
+bench's. A candidate's criticality is then estimated from its ``--neighbours`` nearest
+labelled nodes. The labelling is not timed: it is the bound, not a planner.
 
-Three methods are then run in one sitting, so their times compare:
+Three methods are then run in one sitting, so their times compare (``--reuse`` takes
+the first two from an earlier report of this bench instead):
 
 * ``prm-rl-range``: uniform nodes linked as far as the policy reaches (5 m);
 * ``critical-prm-rl``: the shipped ``--model``;
