@@ -53,7 +53,7 @@ METHODS = ("prm-rl", "prm-rl-range", "critical-prm-rl", "critical-prm-rl-sl", "c
 UNIFORM = ("prm-rl", "prm-rl-range")
 #: The held-out floor's side (m) and clutter: the labelled floors' clutter (they are 20-25 m
 #: a side), at their largest size. A larger side asks how the methods scale to a building
-#: bigger than any trained on, as the paper's held-out building is.
+#: bigger than any trained on.
 FLOOR_SIZE = 25.0
 CLUTTER = 8.0
 
