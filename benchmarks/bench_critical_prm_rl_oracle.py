@@ -53,6 +53,7 @@ from cprm.bench.floors import (
     summarise,
 )
 from cprm.bench.oracle import LABEL_NODES, LabelOracle, label_roadmap
+from cprm.bench.runner import one_thread
 from cprm.errors import CprmInputError
 from cprm.io import atomic_write_text
 from cprm.nav.floors import FloorSet
@@ -68,11 +69,7 @@ LABEL_SEED = 1000
 def label_one(floor_seed: int, floor_size: float, policy_name: str, roadmap_seed: int, n: int
               ) -> tuple[np.ndarray, np.ndarray]:
     """One labelled roadmap of the bench floor, on one thread."""
-    import torch
-    from threadpoolctl import threadpool_limits
-
-    torch.set_num_threads(1)
-    with threadpool_limits(1):
+    with one_thread():
         return label_roadmap(floor(floor_seed, None, floor_size), load_policy(policy_name), roadmap_seed, n)
 
 
